@@ -1,0 +1,1 @@
+"""The bio-inspired decision-making system: drives, motivations, wellbeing and Q-learning."""

@@ -1,0 +1,1 @@
+"""In-memory fakes of every Mini device, scriptable and deterministic on a simulated clock."""

@@ -1,0 +1,185 @@
+"""Mini's five servos: one in the base, one per arm, two in the head (pan and tilt).
+
+Angles are degrees, 0 at the joint's mechanical centre; speeds are degrees per second. Every joint
+has configured limits and a maximum speed, and a move outside them is rejected here, before any
+driver sends a byte.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from mini_hw.clock import Clock
+from mini_hw.device import Device
+from mini_hw.errors import InvalidCommandError, JointLimitError
+
+JOINT_NAMES: tuple[str, ...] = ("base", "left_arm", "right_arm", "head_pan", "head_tilt")
+
+
+@dataclass(frozen=True)
+class JointConfig:
+    """Limits of one joint: angles in degrees, speed in degrees per second."""
+
+    min_deg: float
+    max_deg: float
+    max_speed_dps: float = 90.0
+    rest_deg: float = 0.0
+    """Where the joint goes when the robot closes."""
+
+    def __post_init__(self) -> None:
+        if not self.min_deg < self.max_deg:
+            raise ValueError(f"min_deg ({self.min_deg}) must be below max_deg ({self.max_deg})")
+        if not self.max_speed_dps > 0:
+            raise ValueError(f"max_speed_dps must be > 0, got {self.max_speed_dps}")
+        if not self.min_deg <= self.rest_deg <= self.max_deg:
+            raise ValueError(f"rest_deg ({self.rest_deg}) must lie within [{self.min_deg}, {self.max_deg}]")
+
+
+DEFAULT_JOINTS: dict[str, JointConfig] = {
+    "base": JointConfig(-90.0, 90.0, 60.0),
+    "left_arm": JointConfig(-10.0, 170.0, 120.0, rest_deg=0.0),
+    "right_arm": JointConfig(-10.0, 170.0, 120.0, rest_deg=0.0),
+    "head_pan": JointConfig(-60.0, 60.0, 90.0),
+    "head_tilt": JointConfig(-20.0, 30.0, 60.0),
+}
+
+
+@dataclass(frozen=True)
+class ServoParams:
+    """Parameters every servo driver accepts."""
+
+    joints: dict[str, JointConfig] = field(default_factory=lambda: dict(DEFAULT_JOINTS))
+    """The joints this bus drives, by name (a subset of :data:`JOINT_NAMES`)."""
+
+    def __post_init__(self) -> None:
+        unknown = sorted(set(self.joints) - set(JOINT_NAMES))
+        if unknown:
+            raise ValueError(f"unknown joints {unknown} (known: {', '.join(JOINT_NAMES)})")
+        if not self.joints:
+            raise ValueError("at least one joint must be configured")
+
+
+@dataclass(frozen=True)
+class JointCommand:
+    """A validated target for one joint: where to go and how fast (degrees, degrees/s)."""
+
+    target_deg: float
+    speed_dps: float
+
+
+def plan_move(
+    device: str,
+    joints: Mapping[str, JointConfig],
+    current: Mapping[str, float],
+    targets: Mapping[str, float],
+    speed_dps: float | None = None,
+    duration_s: float | None = None,
+) -> dict[str, JointCommand]:
+    """Check ``targets`` against the joints' limits and turn them into per-joint commands.
+
+    With ``duration_s`` every joint is given the speed that makes it arrive in that time (so the
+    joints finish together); with ``speed_dps`` all move at that speed; with neither, each moves at
+    its maximum speed. Raises :class:`JointLimitError` naming the joint for any violation.
+    """
+    if speed_dps is not None and duration_s is not None:
+        raise InvalidCommandError(device, "give speed_dps or duration_s, not both")
+    if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
+        raise InvalidCommandError(device, f"duration_s must be a finite number > 0, got {duration_s}")
+    if not targets:
+        raise InvalidCommandError(device, "no joint targets given")
+    plan: dict[str, JointCommand] = {}
+    for joint, target in targets.items():
+        if joint not in joints:
+            raise JointLimitError(device, joint, f"unknown joint (known: {', '.join(joints)})")
+        cfg = joints[joint]
+        target = float(target)
+        if not math.isfinite(target) or not cfg.min_deg <= target <= cfg.max_deg:
+            raise JointLimitError(
+                device, joint, f"target {target} deg is outside the limits [{cfg.min_deg}, {cfg.max_deg}]"
+            )
+        if duration_s is not None:
+            speed = abs(target - current.get(joint, target)) / duration_s
+            if speed > cfg.max_speed_dps * (1 + 1e-9):
+                raise JointLimitError(
+                    device,
+                    joint,
+                    f"reaching {target} deg in {duration_s} s needs {speed:.1f} deg/s, "
+                    f"above the maximum {cfg.max_speed_dps} deg/s",
+                )
+            speed = max(speed, 1e-3)
+        elif speed_dps is not None:
+            speed = float(speed_dps)
+            if not (math.isfinite(speed) and 0 < speed <= cfg.max_speed_dps):
+                raise JointLimitError(device, joint, f"speed {speed} deg/s is outside (0, {cfg.max_speed_dps}]")
+        else:
+            speed = cfg.max_speed_dps
+        plan[joint] = JointCommand(target, speed)
+    return plan
+
+
+class Servos(Device):
+    """The robot's joints, moved together through one bus."""
+
+    kind = "servos"
+    Params = ServoParams
+
+    def __init__(self, params: Any = None, *, clock: Clock | None = None, name: str | None = None):
+        super().__init__(params, clock=clock, name=name)
+
+    @property
+    def joints(self) -> Mapping[str, JointConfig]:
+        """The configured joints and their limits."""
+        return self.params.joints
+
+    def move(
+        self,
+        targets: Mapping[str, float],
+        *,
+        speed_dps: float | None = None,
+        duration_s: float | None = None,
+    ) -> None:
+        """Start moving the given joints; returns at once (see :meth:`is_moving`)."""
+        self._require_open()
+        plan = plan_move(self.name, self.joints, self.positions(), targets, speed_dps, duration_s)
+        self._move(plan)
+
+    def positions(self) -> dict[str, float]:
+        """Present position of every joint, degrees."""
+        self._require_open()
+        return self._positions()
+
+    def set_torque(self, enabled: bool, joints: Iterable[str] | None = None) -> None:
+        """Turn holding torque on or off for the given joints (all by default)."""
+        self._require_open()
+        names = list(self.joints) if joints is None else list(joints)
+        for joint in names:
+            if joint not in self.joints:
+                raise JointLimitError(self.name, joint, "unknown joint")
+        self._set_torque(bool(enabled), names)
+
+    def is_moving(self, joint: str | None = None) -> bool:
+        """Whether ``joint`` (or any joint, when None) is still travelling to its target."""
+        self._require_open()
+        if joint is not None and joint not in self.joints:
+            raise JointLimitError(self.name, joint, "unknown joint")
+        return self._is_moving(joint)
+
+    def rest_pose(self) -> dict[str, float]:
+        """The configured rest angle of every joint."""
+        return {name: cfg.rest_deg for name, cfg in self.joints.items()}
+
+    @abc.abstractmethod
+    def _move(self, plan: dict[str, JointCommand]) -> None: ...
+
+    @abc.abstractmethod
+    def _positions(self) -> dict[str, float]: ...
+
+    @abc.abstractmethod
+    def _set_torque(self, enabled: bool, joints: list[str]) -> None: ...
+
+    @abc.abstractmethod
+    def _is_moving(self, joint: str | None) -> bool: ...
