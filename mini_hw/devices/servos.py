@@ -11,7 +11,7 @@ import abc
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 from mini_hw.clock import Clock
 from mini_hw.device import Device
@@ -125,7 +125,7 @@ class Servos(Device):
     """The robot's joints, moved together through one bus."""
 
     kind = "servos"
-    Params = ServoParams
+    Params: ClassVar[type[Any]] = ServoParams
 
     def __init__(self, params: Any = None, *, clock: Clock | None = None, name: str | None = None):
         super().__init__(params, clock=clock, name=name)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import abc
 from dataclasses import dataclass
+from typing import Any, ClassVar
 
 from mini_hw.device import Device
 
@@ -40,7 +41,7 @@ class TouchSensors(Device):
     """A set of named touch pads."""
 
     kind = "touch"
-    Params = TouchParams
+    Params: ClassVar[type[Any]] = TouchParams
 
     @property
     def pads(self) -> tuple[str, ...]:
