@@ -1,0 +1,313 @@
+"""The paper's experiment (sections 6.3 and 7) in simulated time on the fake robot.
+
+One :class:`Simulation` is a fake robot on a :class:`~mini_hw.clock.SimulatedClock`, a
+:class:`~hal_fakes.sim_user.SimulatedUser`, a position source (``oracle`` or ``camera``) and a
+:class:`~dms.loop.DmsLoop`, ticked once per simulated second through the four phases (exploration
+180, 90 and 60 min, exploitation 40 min). It streams ``trace.csv`` and returns a :class:`SimResult`
+with the wellbeing statistics and the learned policy; :mod:`dms.report` writes the other files.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+import sys
+import time
+from array import array
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import IO, Any
+
+from dms.learning import QTable
+from dms.loop import Decision, DmsLoop, Tick
+from dms.params import DmsParams
+from dms.policy import PolicyBook
+from dms.sources import make_position_source
+from hal_fakes.robot import fake_robot
+from hal_fakes.sim_user import SimParams, SimulatedUser, UserProfile
+from mini_hw.clock import SimulatedClock
+
+PAPER_WELLBEING = {"exploration": (67.65, 17.35), "exploitation": (90.35, 5.78)}
+"""Mean and standard deviation of the wellbeing (%) reported in section 7.2."""
+
+TRACE_COLUMNS_FIXED = ("t_s", "phase")
+
+
+def trace_header(params: DmsParams) -> list[str]:
+    """``t_s,phase,<drives>,<motivations>,dominant,user,action,wellbeing_pct``; with the paper's
+    drives: ``t_s,phase,interaction,rest,social,relax,dominant,user,action,wellbeing_pct``."""
+    return [
+        *TRACE_COLUMNS_FIXED,
+        *(d.name for d in params.drives),
+        *params.motivations,
+        "dominant",
+        "user",
+        "action",
+        "wellbeing_pct",
+    ]
+
+
+def mean_std(values: array[float] | list[float]) -> tuple[float, float]:
+    """Mean and population standard deviation (NaN for no values)."""
+    n = len(values)
+    if n == 0:
+        return math.nan, math.nan
+    mean = math.fsum(values) / n
+    var = math.fsum((v - mean) ** 2 for v in values) / n
+    return mean, math.sqrt(var)
+
+
+@dataclass
+class SimResult:
+    seed: int
+    user_id: str
+    profile: str
+    table: QTable
+    phases: list[str]
+    wellbeing: dict[str, array[float]]
+    """Wellbeing (%) per tick, per phase name."""
+    exploring: dict[str, bool]
+    simulated_s: float
+    wall_s: float
+    decisions: int
+    action_counts: dict[str, dict[str, int]] = field(default_factory=dict)
+    """Per phase: how many times each action was chosen."""
+    faults: int = 0
+
+    def group(self, exploring: bool) -> array[float]:
+        out: array[float] = array("d")
+        for name in self.phases:
+            if self.exploring[name] == exploring:
+                out.extend(self.wellbeing[name])
+        return out
+
+    @property
+    def exploration(self) -> tuple[float, float]:
+        return mean_std(self.group(True))
+
+    @property
+    def exploitation(self) -> tuple[float, float]:
+        return mean_std(self.group(False))
+
+    @property
+    def policy(self) -> dict[str, dict[str, str]]:
+        return self.table.policy()
+
+    def summary(self) -> dict[str, Any]:
+        """The content of ``summary.json``."""
+        ex_m, ex_s = self.exploration
+        ix_m, ix_s = self.exploitation
+        return {
+            "seed": self.seed,
+            "user_id": self.user_id,
+            "profile": self.profile,
+            "exploration": {"wellbeing_mean": _num(ex_m), "wellbeing_std": _num(ex_s)},
+            "exploitation": {"wellbeing_mean": _num(ix_m), "wellbeing_std": _num(ix_s)},
+            "paper": {k: {"wellbeing_mean": m, "wellbeing_std": s} for k, (m, s) in PAPER_WELLBEING.items()},
+            "phases": {
+                name: dict(zip(("wellbeing_mean", "wellbeing_std"), map(_num, mean_std(self.wellbeing[name])), strict=True))
+                for name in self.phases
+            },
+            "policy": self.policy,
+            "matches_paper_policy": matches_paper_policy(self.policy),
+            "action_counts": self.action_counts,
+            "decisions": self.decisions,
+            "device_faults": self.faults,
+            "simulated_s": self.simulated_s,
+            "wall_s": round(self.wall_s, 3),
+        }
+
+
+def _num(x: float) -> float | None:
+    return None if math.isnan(x) else round(x, 4)
+
+
+PAPER_POLICY = {
+    "social": {"absent": "attract_attention", "far": "attract_attention", "sitting": "attract_attention",
+               "near": "play_game", "standing_up": "attract_attention"},
+    "relax": dict.fromkeys(("absent", "far", "sitting", "near", "standing_up"), "sleep"),
+}  # fmt: skip
+"""Figure 8."""
+
+
+def matches_paper_policy(policy: dict[str, dict[str, str]]) -> bool:
+    return all(policy.get(m) == row for m, row in PAPER_POLICY.items())
+
+
+class Progress:
+    """A minimal progress bar on a stream (stderr); silent when disabled."""
+
+    def __init__(self, total: float, *, enabled: bool, stream: IO[str] | None = None, label: str = "sim") -> None:
+        self.total = max(total, 1e-9)
+        self.enabled = enabled
+        self.stream = stream if stream is not None else sys.stderr
+        self.label = label
+        self._shown = -1
+        self._start = time.perf_counter()
+
+    def update(self, done: float, note: str = "") -> None:
+        if not self.enabled:
+            return
+        pct = int(100 * min(done, self.total) / self.total)
+        if pct == self._shown:
+            return
+        self._shown = pct
+        bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
+        elapsed = time.perf_counter() - self._start
+        self.stream.write(f"\r{self.label} [{bar}] {pct:3d}% {done / 60:6.1f} min simulated, {elapsed:5.1f} s {note:16}")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.enabled and self._shown >= 0:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+class Simulation:
+    """The experiment for one simulated user.
+
+    ``trace``: a text stream receiving ``trace.csv`` (header and one row per tick), or None.
+    ``policies``: share one :class:`PolicyBook` between runs to learn per user (``user_id``).
+    """
+
+    def __init__(
+        self,
+        params: DmsParams | None = None,
+        sim: SimParams | None = None,
+        *,
+        seed: int = 0,
+        profile: str | None = None,
+        user_id: str | None = None,
+        perception: str = "oracle",
+        policies: PolicyBook | None = None,
+        trace: IO[str] | None = None,
+        on_decision: Callable[[Decision], None] | None = None,
+    ) -> None:
+        self.params = params if params is not None else DmsParams()
+        self.sim = sim if sim is not None else SimParams()
+        self.seed = seed
+        self.profile_name = profile if profile is not None else self.sim.profile
+        if self.profile_name not in self.sim.profiles:
+            raise ValueError(f"unknown user profile {self.profile_name!r} (profiles: {', '.join(self.sim.profiles)})")
+        self.profile: UserProfile = self.sim.profiles[self.profile_name]
+        self.user_id = user_id if user_id is not None else self.profile_name
+        self.trace = trace
+        self.clock = SimulatedClock()
+        self.robot = fake_robot(self.clock)
+        self.robot.open()
+        self.user = SimulatedUser(
+            self.robot,
+            self.profile,
+            seed=_derive(seed, "user", self.user_id),
+            name=self.user_id,
+            room_distance_m=self.sim.room_distance_m,
+            seated_distance_m=self.sim.seated_distance_m,
+        )
+        self.user.robot_utterances = frozenset(self.params.behaviours.attract_attention.utterances)
+        self.source = make_position_source(perception, self.robot, self.user, self.clock, confirm_s=self.params.confirm_s)
+        self.policies = policies if policies is not None else PolicyBook(self.params)
+        self.loop = DmsLoop(
+            self.robot,
+            self.source,
+            self.params,
+            policies=self.policies,
+            user_id=self.user_id,
+            rng=random.Random(_derive(seed, "dms", self.user_id)),
+            on_decision=on_decision,
+        )
+
+    def close(self) -> None:
+        self.loop.stop()
+        self.robot.close()
+
+    def run(self, *, progress: Progress | None = None, duration_s: float | None = None) -> SimResult:
+        """Run the remaining phases of this user's schedule (or ``duration_s`` of them)."""
+        loop = self.loop
+        schedule = loop.learning.schedule
+        params = self.params
+        tick_s = params.tick_s
+        remaining = schedule.total_s - sum(p.duration_s for p in schedule.phases[: schedule.index]) - schedule.elapsed_s
+        total = remaining if duration_s is None else min(duration_s, remaining)
+        phases = [p.name for p in schedule.phases]
+        exploring = {p.name: p.exploring for p in schedule.phases}
+        wellbeing: dict[str, array[float]] = {name: array("d") for name in phases}
+        counts: dict[str, dict[str, int]] = {name: {} for name in phases}
+        trace = self.trace
+        write = trace.write if trace is not None else None
+        if write is not None:
+            write(",".join(trace_header(params)) + "\n")
+        clock = self.clock
+        user_update = self.user.update
+        tick = loop.tick
+        start_t = clock.now()
+        end_t = start_t + total
+        wall0 = time.perf_counter()
+        n = 0
+        while clock.now() < end_t - 1e-9:
+            now = clock.now()
+            user_update(now)
+            rec: Tick = tick()
+            wellbeing[rec.phase].append(rec.wellbeing_pct)
+            behaviour = loop.behaviour
+            if behaviour is not None and behaviour.started_at == now:
+                c = counts[rec.phase]
+                c[behaviour.action] = c.get(behaviour.action, 0) + 1
+            if write is not None:
+                write(_row(rec))
+            n += 1
+            if progress is not None and n % 60 == 0:
+                progress.update(now - start_t + tick_s, rec.phase)
+            clock.advance(tick_s)
+        if progress is not None:
+            progress.update(total, "done")
+        wall = time.perf_counter() - wall0
+        return SimResult(
+            seed=self.seed,
+            user_id=self.user_id,
+            profile=self.profile_name,
+            table=loop.learning.table,
+            phases=phases,
+            wellbeing=wellbeing,
+            exploring=exploring,
+            simulated_s=round(clock.now() - start_t, 6),
+            wall_s=wall,
+            decisions=loop.learning.decisions,
+            action_counts=counts,
+            faults=loop.fault_count,
+        )
+
+
+def _derive(seed: int, *parts: str) -> int:
+    """A stable sub-seed (independent streams for the user and the robot)."""
+    h = 1469598103934665603
+    for ch in f"{seed}|{'|'.join(parts)}".encode():
+        h = ((h ^ ch) * 1099511628211) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
+def _row(rec: Tick) -> str:
+    drives = ",".join(f"{v:.3f}" for v in rec.drives)
+    motivations = ",".join(f"{v:.3f}" for v in rec.motivations)
+    return (
+        f"{rec.t:.0f},{rec.phase},{drives},{motivations},{rec.dominant or 'none'},"
+        f"{rec.position.value},{rec.action or 'none'},{rec.wellbeing_pct:.3f}\n"
+    )
+
+
+def run_paper(
+    seed: int = 0,
+    *,
+    params: DmsParams | None = None,
+    sim: SimParams | None = None,
+    profile: str | None = None,
+    perception: str = "oracle",
+    policies: PolicyBook | None = None,
+    trace: IO[str] | None = None,
+    progress: Progress | None = None,
+) -> SimResult:
+    """Run the whole experiment for one seed and return its result (the robot is closed after)."""
+    simulation = Simulation(params, sim, seed=seed, profile=profile, perception=perception, policies=policies, trace=trace)
+    try:
+        return simulation.run(progress=progress)
+    finally:
+        simulation.close()

@@ -1,0 +1,91 @@
+"""Where the decision loop's user position comes from: the one seam between perception and the DMS.
+
+- ``oracle``: reads the simulated world's :class:`~hal_fakes.world.scene.SceneState` directly and
+  maps it to a :class:`~dms.user_position.Detection` the way the paper's detector would see it
+  (section 5: a seated user within the camera's 1.5 m depth range is *near*; a user in the room
+  otherwise is *far*; nobody is *none*), then feeds a :class:`PositionTracker`. Fast: simulations
+  of hours run in seconds.
+- ``camera``: the real detector (:class:`dms.perception.UserDetector`) on the robot's camera; on
+  the fakes, the camera's frames are rendered from the same scene.
+
+:func:`make_position_source` is the only place that knows the kinds; the simulation, the
+Gymnasium-style environment and ``mini sim`` all go through it.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from dms.user_position import Detection, PositionTracker, UserPosition, UserPositionSource
+from hal_fakes.world.scene import DEPTH_LIMIT_M, SceneProvider, SceneState
+from mini_hw.clock import Clock
+from mini_hw.robot import Robot
+
+POSITION_SOURCE_KINDS: tuple[str, ...] = ("oracle", "camera")
+
+
+def detection_from_scene(scene: SceneState, near_limit_m: float = DEPTH_LIMIT_M) -> Detection:
+    """The raw detection a perfect detector makes of ``scene``."""
+    if not scene.present:
+        return Detection.NONE
+    if scene.seated and scene.distance_m <= near_limit_m:
+        return Detection.NEAR
+    return Detection.FAR
+
+
+class OracleSource:
+    """A :class:`UserPositionSource` that reads the world's truth instead of camera frames."""
+
+    def __init__(self, scene: SceneProvider, *, confirm_s: float = 10.0, near_limit_m: float = DEPTH_LIMIT_M) -> None:
+        self.scene = scene
+        self.tracker = PositionTracker(confirm_s=confirm_s)
+        self.near_limit_m = near_limit_m
+        self.detection = Detection.NONE
+
+    def read_position(self, now: float) -> UserPosition:
+        self.detection = detection_from_scene(self.scene.scene(now), self.near_limit_m)
+        return self.tracker.update(self.detection, now)
+
+
+def make_position_source(
+    kind: str,
+    robot: Robot,
+    scene_provider: SceneProvider | None,
+    clock: Clock,
+    *,
+    confirm_s: float = 10.0,
+    perception_params: Any = None,
+) -> UserPositionSource:
+    """Build the position source called ``kind`` (one of :data:`POSITION_SOURCE_KINDS`).
+
+    ``scene_provider`` is the simulated world (needed by ``oracle``, and by ``camera`` on the fake
+    robot, whose frames are rendered from it; ``None`` on the real robot).
+    """
+    if kind == "oracle":
+        if scene_provider is None:
+            raise ValueError("perception 'oracle' needs a simulated scene (it reads the world's truth)")
+        return OracleSource(scene_provider, confirm_s=confirm_s)
+    if kind == "camera":
+        try:
+            perception = importlib.import_module("dms.perception")
+        except ImportError as exc:
+            raise ValueError(f"perception 'camera' needs the dms.perception package, which is not installed: {exc}") from None
+        if scene_provider is not None:
+            _install_renderer(robot, scene_provider)
+        detector: UserPositionSource = perception.UserDetector(robot.camera, perception_params, clock=clock)
+        return detector
+    raise ValueError(f"unknown perception {kind!r} (known: {', '.join(POSITION_SOURCE_KINDS)})")
+
+
+def _install_renderer(robot: Robot, scene_provider: SceneProvider) -> None:
+    """Make the fake camera show the simulated scene (hal_fakes.world's renderer)."""
+    try:
+        world = importlib.import_module("hal_fakes.world")
+        renderer_cls = world.SceneRenderer
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f"perception 'camera' on the fake robot needs hal_fakes.world.SceneRenderer: {exc}") from None
+    set_source = getattr(robot.camera, "set_frame_source", None)
+    if set_source is None:
+        raise ValueError("perception 'camera' with a simulated scene needs the fake camera (set_frame_source)")
+    set_source(renderer_cls(scene_provider, robot.camera.info))
