@@ -175,14 +175,22 @@ class AttractAttention(Behaviour):
         self.params = params
         self.rng = rng
         self.utterance = ""
+        self.calls = 0
+        self._near_at_start = False
         self._stage = 0
         self._quiet_since: float | None = None
 
     def _start(self, ctx: Context) -> None:
+        self.calls = 0
+        self._near_at_start = ctx.position is UserPosition.NEAR
+        ctx.robot.leds.set_heart(RGB(255, 0, 0), 120.0)
+        self._call(ctx)
+
+    def _call(self, ctx: Context) -> None:
         robot = ctx.robot
         self.utterance = self.rng.choice(self.params.utterances)
         robot.speaker.say(self.utterance, self.params.language)
-        robot.leds.set_heart(RGB(255, 0, 0), 120.0)
+        self.calls += 1
         if self.params.gesture:
             robot.servos.move(self._wave_targets(robot, up=True))
         self._stage = 1 if self.params.gesture else 2
@@ -201,6 +209,10 @@ class AttractAttention(Behaviour):
 
     def _tick(self, ctx: Context) -> Status:
         robot = ctx.robot
+        if self.params.until_near and not self._near_at_start and ctx.position is UserPosition.NEAR:
+            self.completed = True
+            self.reason = "the user is here"
+            return Status.DONE
         if self._stage == 1 and not robot.servos.is_moving():
             robot.servos.move(self._wave_targets(robot, up=False))
             self._stage = 2
@@ -209,6 +221,9 @@ class AttractAttention(Behaviour):
             self._stage = 3
             self._quiet_since = ctx.now
         if self._stage == 3 and self._quiet_since is not None and ctx.now - self._quiet_since >= self.params.pause_s:
+            if self.calls < self.params.repeats:
+                self._call(ctx)
+                return Status.RUNNING
             self.completed = True
             self.reason = "called"
             return Status.DONE

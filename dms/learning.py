@@ -25,6 +25,10 @@ from dms.params import ACTION_NAMES, POSITION_NAMES, LearningParams
 
 StateKey = tuple[str, str]
 """(dominant motivation, user position)."""
+NO_MOTIVATION = "none"
+"""The motivation slot of states without a dominant motivation."""
+IDLE = "none"
+"""The only action in those states: doing nothing (the trace's ``none``)."""
 
 
 def boltzmann_probabilities(q_values: Sequence[float], temperature: float) -> list[float]:
@@ -77,6 +81,10 @@ class QTable:
         for m in self.motivations:
             for p in POSITION_NAMES:
                 self._q[(m, p)] = {a: QEntry(self.learning.initial_q) for a in self.learning.allowed[p]}
+        self.learns_idle = self.learning.no_dominant == "idle"
+        if self.learns_idle:
+            for p in POSITION_NAMES:
+                self._q[(NO_MOTIVATION, p)] = {IDLE: QEntry(self.learning.initial_q)}
         for innate in self.learning.innate:
             positions = POSITION_NAMES if innate.position == "*" else (innate.position,)
             for p in positions:
@@ -119,8 +127,10 @@ class QTable:
 
     def max_value(self, motivation: str | None, position: str) -> float:
         """``max_a Q(s, a)``; the configured ``no_dominant_value`` when there is no motivation."""
-        if motivation is None:
-            return self.learning.no_dominant_value
+        if motivation is None or motivation == NO_MOTIVATION:
+            if not self.learns_idle:
+                return self.learning.no_dominant_value
+            motivation = NO_MOTIVATION
         return max(e.q for e in self._row(motivation, position).values())
 
     def best_action(self, motivation: str, position: str) -> str:
@@ -139,7 +149,7 @@ class QTable:
 
     def update(
         self,
-        state: StateKey,
+        state: tuple[str, str],
         action: str,
         reward: float,
         next_state: tuple[str | None, str],
@@ -148,6 +158,8 @@ class QTable:
     ) -> float:
         """Apply the Q-learning rule for one transition; returns the new Q value."""
         entry = self._row(*state)[action]
+        if next_state[0] is None:
+            next_state = (NO_MOTIVATION, next_state[1])
         g = self.learning.gamma if gamma is None else gamma
         entry.q = q_update(entry.q, reward, self.max_value(*next_state), alpha, g)
         entry.visits += 1

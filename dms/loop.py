@@ -28,7 +28,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from dms.behaviours import AttractAttention, Behaviour, Context, PlayGame, Sleep, Status
-from dms.learning import Learner
+from dms.learning import IDLE, NO_MOTIVATION, Learner
 from dms.model import Drive
 from dms.params import DmsParams, PhaseParams
 from dms.policy import DEFAULT_USER, PolicyBook, UserLearning
@@ -130,6 +130,8 @@ class DmsLoop:
         self._reset_by = tuple(d.reset_by for d in p.drives)
         self._ideal = p.wellbeing_ideal
         self._fixed_phase: PhaseParams | None = None
+        self._interrupt_dominant = p.interrupt_on_dominant_change
+        self._interrupt_positions = frozenset(p.interrupt_on_positions)
         self.behaviour: Behaviour | None = None
         self.position = UserPosition.ABSENT
         self.dominant: str | None = None
@@ -137,6 +139,7 @@ class DmsLoop:
         self._decision_state: tuple[str, str] | None = None
         self._decision_wb = 0.0
         self._decision_t = 0.0
+        self._idle = False
         self._learning: UserLearning = self.policies.get(user_id)
         self._learner = Learner(self._learning.table, self.rng)
         self.faults: deque[HalError] = deque(maxlen=100)
@@ -156,6 +159,7 @@ class DmsLoop:
         self._learning = self.policies.get(user_id)
         self._learner = Learner(self._learning.table, self.rng)
         self._decision_state = None  # an action chosen for someone else teaches this user nothing
+        self._idle = False
 
     @property
     def learning(self) -> UserLearning:
@@ -202,19 +206,30 @@ class DmsLoop:
                 self._end_behaviour(ctx, values)
 
         motivations, dominant = self._motivate(values, user_present)
+        state = self._decision_state
         if (
-            self.params.interrupt_on_dominant_change
-            and self.behaviour is not None
-            and self._decision_state is not None
-            and dominant != self._decision_state[0]
+            self.behaviour is not None
+            and state is not None
+            and (
+                (self._interrupt_dominant and dominant != state[0])
+                or (position.value != state[1] and position.value in self._interrupt_positions)
+            )
         ):
-            self.behaviour.reason = "dominant motivation changed"
+            self.behaviour.reason = "the state changed"
             self._end_behaviour(Context(robot, now, position, touched, speech), values)
             motivations, dominant = self._motivate(values, user_present)
         self.dominant = dominant
 
-        if self.behaviour is None and dominant is not None:
-            self._decide(now, dominant, position, touched, speech, values)
+        if self.behaviour is None:
+            if dominant is not None:
+                if self._idle:
+                    self._end_idle(now, dominant, position, values)
+                self._decide(now, dominant, position, touched, speech, values)
+            elif not self._idle and self._learning.table.learns_idle:
+                self._idle = True
+                self._decision_state = (NO_MOTIVATION, position.value)
+                self._decision_wb = self._ideal - sum(values)
+                self._decision_t = now
 
         behaviour = self.behaviour
         return Tick(
@@ -242,11 +257,12 @@ class DmsLoop:
 
     def stop(self) -> None:
         """Stop the running behaviour (it teaches nothing) and leave the robot in its neutral look."""
+        self._idle = False
+        self._decision_state = None
         behaviour = self.behaviour
         if behaviour is None:
             return
         self.behaviour = None
-        self._decision_state = None
         try:
             behaviour.stop(Context(self.robot, self.clock.now(), self.position))
         except HalError as exc:
@@ -322,6 +338,26 @@ class DmsLoop:
             self._absorb(exc)
             behaviour.reason = f"device error at start: {exc}"
             self._end_behaviour(ctx, values)
+
+    def _end_idle(self, now: float, dominant: str, position: UserPosition, values: list[float]) -> None:
+        """A motivation became dominant after a time without one: learn the value of idling."""
+        state = self._decision_state
+        self._idle = False
+        self._decision_state = None
+        if state is None:
+            return
+        reward = (self._ideal - sum(values)) - self._decision_wb
+        phase = self.phase
+        q_after: float | None = None
+        if phase.alpha > 0:
+            q_after = self._learning.table.update(state, IDLE, reward, (dominant, position.value), phase.alpha)
+        if self.on_decision is not None:
+            self.on_decision(
+                Decision(
+                    self._learning.user_id, self._decision_t, now, state, IDLE, reward,
+                    (dominant, position.value), True, "a motivation became dominant", phase.name, q_after,
+                )
+            )  # fmt: skip
 
     def _end_behaviour(self, ctx: Context, values: list[float]) -> None:
         behaviour = self.behaviour

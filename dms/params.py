@@ -188,8 +188,14 @@ class LearningParams:
         }
     )
     """Section 6.2: Play game only when the user is near."""
+    no_dominant: Literal["idle", "zero"] = "idle"
+    """What a state without a dominant motivation is worth when bootstrapping. ``idle``: the robot
+    idles there (the pseudo-action ``none``) and the value of idling is learned like any other,
+    with the wellbeing change over the idle time as reward, so every second of drive rise is
+    charged to some transition. ``zero``: such states are worth ``no_dominant_value`` (docs/dms.md
+    explains why that biases the policy against actions that satiate a drive)."""
     no_dominant_value: float = 0.0
-    """Value of a state without a dominant motivation when bootstrapping (no decision is taken there)."""
+    """With ``no_dominant = "zero"``: the value of a state without a dominant motivation."""
 
     def __post_init__(self) -> None:
         _finite("gamma", self.gamma, minimum=0.0)
@@ -235,14 +241,21 @@ class AttractParams:
         "Do not go and play with me",
     )
     language: str = "en"
-    pause_s: float = 3.0
-    """After the utterance and the gesture, the robot waits this long for a reaction."""
+    pause_s: float = 8.0
+    """After each utterance and its gesture, the robot waits this long for a reaction."""
+    repeats: int = 4
+    """How many utterances (each followed by its pause) one Attract attention makes at most
+    ("Mini uses utterances to convince the user to play with it")."""
+    until_near: bool = True
+    """End as soon as the user arrives near (when they were not near at the start)."""
     gesture: bool = True
 
     def __post_init__(self) -> None:
         if not self.utterances or not all(u.strip() for u in self.utterances):
             raise ValueError("attract attention needs at least one non-empty utterance")
         _finite("pause_s", self.pause_s, minimum=0.0)
+        if self.repeats < 1:
+            raise ValueError(f"repeats must be >= 1, got {self.repeats}")
 
 
 @dataclass(frozen=True)
@@ -283,7 +296,12 @@ class DmsParams:
     confirm_s: float = 10.0
     """Confirmation delay of the sitting / standing-up transitions (section 6.1.2)."""
     interrupt_on_dominant_change: bool = False
-    """Stop the running behaviour when the dominant motivation changes (the paper lets it finish)."""
+    """End the running behaviour (a decision point) when the dominant motivation changes."""
+    interrupt_on_positions: tuple[str, ...] = ("sitting", "standing_up")
+    """End the running behaviour (and decide again) when the user's position changes to one of
+    these. Section 6.1.2 introduces *sitting* and *standing up* "as a mechanism to let the robot
+    react to two user's action that affect the robot and the interaction": the robot reacts when
+    the user starts to sit down or to stand up. ``[]``: behaviours always run to their end."""
 
     def __post_init__(self) -> None:
         if not self.drives:
@@ -303,6 +321,9 @@ class DmsParams:
             raise ValueError(f"phase names must be unique, got {phase_names}")
         _finite("tick_s", self.tick_s, minimum=0.0, strict=True)
         _finite("confirm_s", self.confirm_s, minimum=0.0)
+        for position in self.interrupt_on_positions:
+            if position not in POSITION_NAMES:
+                raise ValueError(f"interrupt_on_positions: unknown position {position!r} (known: {', '.join(POSITION_NAMES)})")
         for innate in self.learning.innate:
             if innate.motivation not in motivations:
                 raise ValueError(f"innate value: unknown motivation {innate.motivation!r} (known: {motivations})")

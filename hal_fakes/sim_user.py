@@ -71,6 +71,12 @@ class UserProfile:
     sleep_move_mean_s: float = 30.0
     """While the robot sleeps, a random move (to a place drawn uniformly) every this many seconds on
     average ("random actions, e.g., approaching or moving away")."""
+    sleep_react_s: Range | None = None
+    """If given, the first random move comes this long after the robot falls asleep (the user
+    reacts to the robot going to sleep); None: the first move also follows ``sleep_move_mean_s``."""
+    sleep_move: Literal["step", "uniform"] = "step"
+    """``step``: a random move is one place closer or one place farther ("approaching or moving
+    away"), staying put when there is nowhere further to go; ``uniform``: to any place at random."""
     wander_mean_s: float = 240.0
     """Otherwise, when not playing, a move on the user's own initiative this often on average."""
     linger_s: Range = (5.0, 30.0)
@@ -87,6 +93,8 @@ class UserProfile:
             _check_p(name, getattr(self, name))
         for name in ("call_reaction_s", "walk_s", "sit_s", "answer_s", "linger_s", "speech_s"):
             _check_range(name, getattr(self, name))
+        if self.sleep_react_s is not None:
+            _check_range("sleep_react_s", self.sleep_react_s)
         for name in ("sleep_move_mean_s", "wander_mean_s", "touch_mean_s", "speech_mean_s"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0 (0: never), got {getattr(self, name)}")
@@ -202,7 +210,12 @@ class SimulatedUser:
         asleep = robot.eyes.expression("left") is Expression.CLOSED
         if asleep != self._asleep:
             self._asleep = asleep
-            self._next_sleep_move = now + self._exp(self.profile.sleep_move_mean_s) if asleep else float("inf")
+            if not asleep:
+                self._next_sleep_move = float("inf")
+            elif self.profile.sleep_react_s is not None:
+                self._next_sleep_move = now + self._uniform(self.profile.sleep_react_s)
+            else:
+                self._next_sleep_move = now + self._exp(self.profile.sleep_move_mean_s)
 
     def _heard(self, now: float, text: str) -> None:
         utterances = self.robot_utterances
@@ -272,7 +285,11 @@ class SimulatedUser:
         if self._asleep and now >= self._next_sleep_move:
             self._next_sleep_move = now + self._exp(p.sleep_move_mean_s)
             if not self._playing:
-                target = self.rng.choice(PLACES)
+                if p.sleep_move == "uniform":
+                    target = self.rng.choice(PLACES)
+                else:
+                    here = _ORDER[self._route[-1] if self._route else self.place]
+                    target = PLACES[min(2, max(0, here + self.rng.choice((-1, 1))))]
                 self.log.append((now, f"robot asleep: random move to {target}"))
                 self._go(now, target)
         if now >= self._next_wander:
