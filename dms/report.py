@@ -1,0 +1,159 @@
+"""The files of ``mini sim paper``: summary.json, report.md, wellbeing.png and q_table.csv
+(trace.csv is streamed by :class:`dms.sim.Simulation` while it runs).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from dms.learning import QTable
+from dms.params import POSITION_NAMES
+from dms.sim import PAPER_POLICY, PAPER_WELLBEING, SimResult
+
+ACTION_LABELS = {"play_game": "Play game", "attract_attention": "Attract attention", "sleep": "Sleep", "none": "-"}
+
+
+def write_q_table(table: QTable, path: Path, user_id: str | None = None) -> None:
+    """``user_id,motivation,position,action,q,visits,greedy`` (one row per allowed pair)."""
+    with path.open("w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(["user_id", "motivation", "position", "action", "q", "visits", "greedy"])
+        for m, p, a, q, n in table.items():
+            w.writerow([user_id or "", m, p, a, f"{q:.6f}", n, int(table.best_action(m, p) == a)])
+
+
+def write_summary(result: SimResult, path: Path, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    summary = result.summary()
+    if extra:
+        summary.update(extra)
+    path.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    return summary
+
+
+def _fmt(x: float) -> str:
+    return "n/a" if math.isnan(x) else f"{x:.2f}"
+
+
+def policy_markdown(policy: dict[str, dict[str, str]], reference: dict[str, dict[str, str]] | None = None) -> str:
+    """Figure 8 as a table: one row per dominant motivation, one column per user position;
+    a cell that differs from ``reference`` is marked with an asterisk."""
+    head = "| dominant motivation | " + " | ".join(p.replace("_", " ") for p in POSITION_NAMES) + " |"
+    sep = "|---" * (len(POSITION_NAMES) + 1) + "|"
+    rows = [head, sep]
+    for m, row in policy.items():
+        cells = []
+        for p in POSITION_NAMES:
+            a = row.get(p, "none")
+            mark = " \\*" if reference is not None and reference.get(m, {}).get(p) not in (None, a) else ""
+            cells.append(ACTION_LABELS.get(a, a) + mark)
+        rows.append(f"| {m.capitalize()} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def report_markdown(result: SimResult, *, plot_name: str | None = "wellbeing.png", perception: str = "oracle") -> str:
+    ex_m, ex_s = result.exploration
+    ix_m, ix_s = result.exploitation
+    pe_m, pe_s = PAPER_WELLBEING["exploration"]
+    pi_m, pi_s = PAPER_WELLBEING["exploitation"]
+    policy = result.policy
+    match = all(policy.get(m) == row for m, row in PAPER_POLICY.items())
+    lines = [
+        "# Mini's decision-making system: the paper's experiment on the fake robot",
+        "",
+        f"Seed {result.seed}, simulated user profile `{result.profile}` (user id `{result.user_id}`), "
+        f"perception `{perception}`; {result.simulated_s / 60:.0f} simulated minutes in {result.wall_s:.2f} s "
+        f"wall time; {result.decisions} decisions.",
+        "",
+        "## Learned policy (Figure 8)",
+        "",
+        "The greedy action (highest Q value) in every state after the exploration sessions. "
+        "Cells marked \\* differ from the paper's Figure 8.",
+        "",
+        policy_markdown(policy, PAPER_POLICY),
+        "",
+        f"Matches Figure 8: **{'yes' if match else 'no'}**.",
+        "",
+        "## Wellbeing (section 7.2)",
+        "",
+        "| phase | mean (%) | std (%) | paper mean (%) | paper std (%) |",
+        "|---|---|---|---|---|",
+        f"| exploration | {_fmt(ex_m)} | {_fmt(ex_s)} | {pe_m:.2f} | {pe_s:.2f} |",
+        f"| exploitation | {_fmt(ix_m)} | {_fmt(ix_s)} | {pi_m:.2f} | {pi_s:.2f} |",
+        "",
+        "Per session:",
+        "",
+        "| session | mean (%) | std (%) | actions started |",
+        "|---|---|---|---|",
+    ]
+    from dms.sim import mean_std
+
+    for name in result.phases:
+        m, s = mean_std(result.wellbeing[name])
+        counts = ", ".join(f"{a} {n}" for a, n in sorted(result.action_counts.get(name, {}).items())) or "-"
+        lines.append(f"| {name} | {_fmt(m)} | {_fmt(s)} | {counts} |")
+    if plot_name:
+        lines += ["", f"![Wellbeing over time]({plot_name})"]
+    lines += [
+        "",
+        "## Q values",
+        "",
+        "| motivation | position | action | Q | visits |",
+        "|---|---|---|---|---|",
+    ]
+    for m, p, a, q, n in result.table.items():
+        lines.append(f"| {m} | {p} | {a} | {q:.2f} | {n} |")
+    lines += [
+        "",
+        "The simulated user's behaviour and the behaviours' durations are assumptions (the paper does not give "
+        "them): see docs/simulation.md. Why results can differ from the paper's: docs/dms.md.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def plot_wellbeing(result: SimResult, path: Path) -> None:
+    """Figure 9: wellbeing over time, (a) exploration sessions and (b) exploitation."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    explore = [n for n in result.phases if result.exploring[n]]
+    exploit = [n for n in result.phases if not result.exploring[n]]
+    fig, axes = plt.subplots(2, 1, figsize=(10, 6.5), constrained_layout=True)
+    for ax, names, title in ((axes[0], explore, "(a) exploration"), (axes[1], exploit, "(b) exploitation")):
+        t0 = 0.0
+        for name in names:
+            ys = result.wellbeing[name]
+            xs = [(t0 + i) / 60.0 for i in range(len(ys))]
+            ax.plot(xs, ys, linewidth=0.7, label=name)
+            t0 += len(ys)
+        values: Sequence[float] = [v for n in names for v in result.wellbeing[n]]
+        if values:
+            mean = sum(values) / len(values)
+            ax.axhline(mean, color="k", linestyle="--", linewidth=0.8, label=f"mean {mean:.1f} %")
+        ax.set_ylim(0, 100)
+        ax.set_xlabel("time (min)")
+        ax.set_ylabel("wellbeing (%)")
+        ax.set_title(f"{title}: seed {result.seed}, user {result.user_id}")
+        ax.legend(loc="lower right", fontsize=8)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_outputs(result: SimResult, out: Path, *, perception: str = "oracle", plot: bool = True) -> dict[str, Any]:
+    """Write summary.json, report.md, q_table.csv and (``plot``) wellbeing.png into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    write_q_table(result.table, out / "q_table.csv", result.user_id)
+    summary = write_summary(result, out / "summary.json", {"perception": perception})
+    if plot:
+        plot_wellbeing(result, out / "wellbeing.png")
+    (out / "report.md").write_text(
+        report_markdown(result, plot_name="wellbeing.png" if plot else None, perception=perception), encoding="utf-8"
+    )
+    return summary
