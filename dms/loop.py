@@ -110,6 +110,7 @@ class DmsLoop:
         rng: random.Random | None = None,
         advance_schedule: bool = True,
         on_decision: DecisionHook | None = None,
+        external_decisions: bool = False,
     ) -> None:
         self.robot = robot
         self.clock = robot.clock
@@ -142,6 +143,10 @@ class DmsLoop:
         self._idle = False
         self._learning: UserLearning = self.policies.get(user_id)
         self._learner = Learner(self._learning.table, self.rng)
+        self.external_decisions = external_decisions
+        """When True the loop does not choose: it sets :attr:`pending` and waits for :meth:`act`
+        (how the Gymnasium-style environment hands decisions to another learner)."""
+        self.pending: tuple[str, UserPosition] | None = None
         self.faults: deque[HalError] = deque(maxlen=100)
         """The most recent device errors the loop absorbed."""
         self.fault_count = 0
@@ -224,7 +229,12 @@ class DmsLoop:
             if dominant is not None:
                 if self._idle:
                     self._end_idle(now, dominant, position, values)
-                self._decide(now, dominant, position, touched, speech, values)
+                if self.external_decisions:
+                    self.pending = (dominant, position)
+                else:
+                    self._decide(now, dominant, position, touched, speech, values)
+            elif self.pending is not None:
+                self.pending = None
             elif not self._idle and self._learning.table.learns_idle:
                 self._idle = True
                 self._decision_state = (NO_MOTIVATION, position.value)
@@ -316,6 +326,18 @@ class DmsLoop:
             return Sleep(b.sleep)
         raise ValueError(f"unknown action {action!r}")
 
+    def act(self, action: str) -> None:
+        """Start ``action`` for the pending decision (with ``external_decisions``)."""
+        if self.pending is None:
+            raise RuntimeError("no decision is pending (tick until loop.pending is set)")
+        dominant, position = self.pending
+        allowed = self._learning.table.allowed(dominant, position.value)
+        if action not in allowed:
+            raise ValueError(f"{action!r} is not allowed when the user is {position.value} (allowed: {', '.join(allowed)})")
+        self.pending = None
+        values = [d.value for d in self.drives]
+        self._decide(self.clock.now(), dominant, position, False, False, values, action)
+
     def _decide(
         self,
         now: float,
@@ -324,8 +346,10 @@ class DmsLoop:
         touched: bool,
         speech: bool,
         values: list[float],
+        action: str | None = None,
     ) -> None:
-        action = self._learner.choose(dominant, position.value, self.phase.temperature)
+        if action is None:
+            action = self._learner.choose(dominant, position.value, self.phase.temperature)
         behaviour = self._make(action)
         ctx = Context(self.robot, now, position, touched, speech)
         self.behaviour = behaviour

@@ -1,0 +1,219 @@
+"""The decision loop and its behaviours on the fake robot: the HAL is really driven."""
+
+from __future__ import annotations
+
+import dataclasses
+import random
+
+import pytest
+
+from dms.learning import QTable
+from dms.loop import Decision, DmsLoop
+from dms.params import DmsParams, InnateValue, LearningParams, PhaseParams, paper_drives
+from dms.policy import PolicyBook
+from dms.sources import OracleSource, detection_from_scene, make_position_source
+from dms.user_position import Detection, UserPosition
+from hal_fakes.world.scene import SceneState, StaticScene
+from mini_hw.clock import SimulatedClock
+from mini_hw.devices.eyes import Expression
+from mini_hw.devices.tablet import QuestionContent
+from mini_hw.robot import Robot
+
+EXPLOIT = PhaseParams("fixed", 10.0, 0.0, 0.1)
+
+
+def innate(*entries: tuple[str, str, str], social_only: bool = False) -> DmsParams:
+    """Make the given (motivation, position, action) the certain choice at T = 0.1;
+    ``social_only``: Rest never activates Relax (its level is its maximum)."""
+    drives = paper_drives()
+    if social_only:
+        drives = (drives[0], dataclasses.replace(drives[1], activation_level=100.0))
+    learning = LearningParams(innate=tuple(InnateValue(m, p, a, 100.0) for m, p, a in entries))
+    return DmsParams(drives=drives, learning=learning)
+
+
+def make_loop(robot: Robot, scene: StaticScene, params: DmsParams, **kw: object) -> DmsLoop:
+    loop = DmsLoop(robot, OracleSource(scene, confirm_s=params.confirm_s), params, rng=random.Random(0), **kw)  # type: ignore[arg-type]
+    loop.set_phase(EXPLOIT)
+    return loop
+
+
+def run(loop: DmsLoop, clock: SimulatedClock, seconds: int) -> list:  # type: ignore[type-arg]
+    ticks = []
+    for _ in range(seconds):
+        ticks.append(loop.tick())
+        clock.advance(1.0)
+    return ticks
+
+
+def test_detection_from_scene() -> None:
+    assert detection_from_scene(SceneState.absent()) is Detection.NONE
+    assert detection_from_scene(SceneState.far(3.0)) is Detection.FAR
+    assert detection_from_scene(SceneState.near(0.5)) is Detection.NEAR
+    assert detection_from_scene(SceneState(present=True, distance_m=2.0, seated=True)) is Detection.FAR
+
+
+def test_make_position_source_rejects_unknown_kinds(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
+    with pytest.raises(ValueError, match="unknown perception"):
+        make_position_source("sonar", fake_robot, StaticScene(), sim_clock)
+    with pytest.raises(ValueError, match="needs a simulated scene"):
+        make_position_source("oracle", fake_robot, None, sim_clock)
+
+
+def test_no_action_without_a_dominant_motivation(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
+    loop = make_loop(fake_robot, StaticScene(), DmsParams())
+    ticks = run(loop, sim_clock, 60)
+    assert all(t.dominant is None and t.action is None for t in ticks)
+    assert all(t.wellbeing_pct == 100.0 for t in ticks[:11])  # both drives in their satisfaction time
+    assert ticks[-1].wellbeing_pct == pytest.approx(100.0 * (190.0 - 0.16 * 49) / 190.0)
+    assert fake_robot.speaker.said == []  # type: ignore[attr-defined]
+
+
+def test_sleep_closes_the_eyes_dims_snores_and_lowers_rest(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
+    params = innate(("relax", "absent", "sleep"))
+    loop = make_loop(fake_robot, StaticScene(), params)
+    # Rest reaches 10 after 10 s of satisfaction + 62.5 s: Relax becomes dominant (alone: +5).
+    ticks = run(loop, sim_clock, 74)
+    start = next(t for t in ticks if t.action == "sleep")
+    assert start.dominant == "relax" and start.motivations[1] == pytest.approx(start.drives[1] + 5.0)
+    assert fake_robot.eyes.expression("left") is Expression.CLOSED
+    assert fake_robot.leds.state().brightness == pytest.approx(0.1)
+    assert fake_robot.speaker.played and fake_robot.speaker.played[0][1] == "snore"  # type: ignore[attr-defined]
+    rest_at_start = loop.drives[1].value
+    run(loop, sim_clock, 10)
+    assert loop.drives[1].value == pytest.approx(max(0.0, rest_at_start - 0.48 * 10), abs=0.5)
+    run(loop, sim_clock, 60)
+    assert fake_robot.eyes.expression("left") is Expression.OPEN  # woke up after at most 60 s
+    assert fake_robot.leds.state().brightness == 1.0
+
+
+def test_touch_wakes_the_robot(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
+    decisions: list[Decision] = []
+    loop = make_loop(fake_robot, StaticScene(), innate(("relax", "absent", "sleep")), on_decision=decisions.append)
+    run(loop, sim_clock, 80)
+    assert loop.behaviour is not None and loop.behaviour.action == "sleep"
+    fake_robot.touch.tap("head")  # type: ignore[attr-defined]
+    run(loop, sim_clock, 1)
+    assert decisions[-1].action == "sleep" and decisions[-1].reason == "woken up"
+
+
+def test_attract_attention_speaks_and_waves(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
+    scene = StaticScene(SceneState.far())
+    loop = make_loop(fake_robot, scene, innate(("social", "far", "attract_attention")))
+    run(loop, sim_clock, 165)  # Interaction reaches 20 at 160 s
+    said = [text for _, text, _ in fake_robot.speaker.said]  # type: ignore[attr-defined]
+    assert said and set(said) <= set(DmsParams().behaviours.attract_attention.utterances)
+    moves = fake_robot.servos.commands.filter("move")  # type: ignore[attr-defined]
+    assert any("right_arm" in m.args["targets"] for m in moves)
+
+
+def test_a_finished_game_satiates_interaction(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
+    scene = StaticScene(SceneState.near())
+    decisions: list[Decision] = []
+    loop = make_loop(fake_robot, scene, innate(("social", "near", "play_game"), social_only=True), on_decision=decisions.append)
+    tablet = fake_robot.tablet
+    for _ in range(400):
+        loop.tick()
+        current = tablet.current
+        if isinstance(current, QuestionContent) and sim_clock.now() % 5 == 0:
+            tablet.choose(current.correct or 0)  # type: ignore[attr-defined]
+        sim_clock.advance(1.0)
+        if decisions and decisions[-1].action == "play_game":
+            break
+    d = decisions[-1]
+    assert d.action == "play_game" and d.completed and d.state == ("social", "near")
+    assert loop.drives[0].value == 0.0
+    # Interaction went from above its activation level to 0; Rest rose meanwhile.
+    rest_rise = 0.16 * (d.t_end - d.t_start)
+    assert d.reward == pytest.approx(0.2 * (d.t_start - 60.0) - rest_rise, abs=1e-6)
+    shown = [s.content for s in tablet.history if isinstance(s.content, QuestionContent)]  # type: ignore[attr-defined]
+    assert len(shown) == DmsParams().behaviours.play_game.questions
+
+
+def test_game_ends_unfinished_when_the_user_leaves(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
+    scene = StaticScene(SceneState.near())
+    decisions: list[Decision] = []
+    loop = make_loop(fake_robot, scene, innate(("social", "near", "play_game"), social_only=True), on_decision=decisions.append)
+    run(loop, sim_clock, 165)
+    assert loop.behaviour is not None and loop.behaviour.action == "play_game"
+    scene.state = SceneState.absent()
+    run(loop, sim_clock, 15)
+    game = next(d for d in decisions if d.action == "play_game")
+    assert not game.completed and game.reason in ("the user left", "the state changed")
+    assert loop.drives[0].value > 20.0
+
+
+def test_the_robot_reacts_when_the_user_sits_down(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
+    scene = StaticScene(SceneState.far())
+    decisions: list[Decision] = []
+    loop = make_loop(fake_robot, scene, innate(("relax", "far", "sleep")), on_decision=decisions.append)
+    loop.drives[1].set(50.0, 0.0)
+    run(loop, sim_clock, 3)
+    assert loop.behaviour is not None and loop.behaviour.action == "sleep"
+    scene.state = SceneState.near()
+    run(loop, sim_clock, 2)
+    assert decisions[-1].reason == "the state changed" and loop.position is UserPosition.SITTING
+    assert loop.behaviour is not None and (loop.dominant, loop.position.value) == ("relax", "sitting")
+
+
+def test_learning_updates_the_q_table_of_the_current_user(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
+    book = PolicyBook(DmsParams())
+    loop = make_loop(fake_robot, StaticScene(), DmsParams(), policies=book, user_id="ana")
+    loop.set_phase(PhaseParams("learn", 10.0, 0.5, 100.0))
+    run(loop, sim_clock, 400)
+    assert loop.learning.decisions > 0
+    assert any(n > 0 for *_, n in book.get("ana").table.items())
+    assert all(n == 0 for *_, n in book.get("ben").table.items())
+    loop.user_id = "ben"
+    run(loop, sim_clock, 400)
+    assert any(n > 0 for *_, n in book.get("ben").table.items())
+
+
+def test_schedule_advances_with_time(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
+    params = DmsParams(phases=(PhaseParams("a", 1.0, 0.5, 100.0), PhaseParams("b", 1.0, 0.0, 0.1)))
+    loop = DmsLoop(fake_robot, OracleSource(StaticScene()), params, rng=random.Random(0))
+    names = [t.phase for t in run(loop, sim_clock, 130)]
+    assert names[:60] == ["a"] * 60 and names[60:120] == ["b"] * 60
+
+
+def test_a_failing_device_does_not_stop_the_loop(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
+    loop = make_loop(fake_robot, StaticScene(), innate(("relax", "absent", "sleep")))
+    fake_robot.eyes.inject_fault("disconnect")  # type: ignore[attr-defined]
+    fake_robot.touch.inject_fault("timeout")  # type: ignore[attr-defined]
+    ticks = run(loop, sim_clock, 200)
+    assert loop.fault_count > 0
+    assert len(ticks) == 200 and ticks[-1].t == 199.0
+    fake_robot.eyes.clear_fault()  # type: ignore[attr-defined]
+    fake_robot.touch.clear_fault()  # type: ignore[attr-defined]
+    run(loop, sim_clock, 100)
+    assert any(c.args.get("expression") is Expression.CLOSED for c in fake_robot.eyes.commands.filter("show"))  # type: ignore[attr-defined]
+
+
+def test_run_paces_ticks_with_the_clock(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
+    loop = make_loop(fake_robot, StaticScene(), DmsParams())
+    seen: list[float] = []
+    loop.run(30.0, on_tick=lambda t: seen.append(t.t))
+    assert seen == [float(i) for i in range(30)]
+
+
+def test_external_decisions(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
+    loop = make_loop(fake_robot, StaticScene(SceneState.far()), DmsParams(), external_decisions=True)
+    for _ in range(200):
+        loop.tick()
+        sim_clock.advance(1.0)
+        if loop.pending is not None:
+            break
+    assert loop.pending is not None and loop.behaviour is None
+    with pytest.raises(ValueError, match="not allowed"):
+        loop.act("play_game")
+    loop.act("attract_attention")
+    assert loop.behaviour is not None and loop.behaviour.action == "attract_attention"
+
+
+def test_q_table_copy_and_equality() -> None:
+    t = QTable(("social", "relax"))
+    t.set("social", "far", "sleep", 3.0, 2)
+    c = t.copy()
+    assert c == t
+    c.set("social", "far", "sleep", 4.0)
+    assert c != t
