@@ -121,7 +121,8 @@ def format_check(check: dict[str, Any]) -> str:
         e, x = r["exploration"], r["exploitation"]
         wrong = ", ".join(f"{k}={v}" for k, v in r["wrong_cells"].items()) or "-"
         lines.append(
-            f"{r['seed']:4}  {'yes' if r['matches'] else 'no ':4}  {e['wellbeing_mean']:6.2f} +- {e['wellbeing_std']:5.2f}"
+            f"{r['seed']:4}  {'yes' if r['matches'] else 'no ':4}  "
+            f"{e['wellbeing_mean']:6.2f} +- {e['wellbeing_std']:5.2f}"
             f"   {x['wellbeing_mean']:6.2f} +- {x['wellbeing_std']:5.2f}   {wrong}"
         )
     lines.append(

@@ -253,6 +253,21 @@ class DmsLoop:
             100.0 * (self._ideal - sum(d.value for d in self.drives)) / self._ideal,
         )
 
+    def sync(self) -> None:
+        """Account the time since the last tick (drives and schedule) without deciding anything:
+        call it when stopping, so the last tick's period counts."""
+        now = self.clock.now()
+        if self._last_t is None or now <= self._last_t:
+            return
+        dt = now - self._last_t
+        self._last_t = now
+        behaviour = self.behaviour
+        lowering_action = behaviour.action if (behaviour is not None and behaviour.lowering) else None
+        for drive, lowered_by in zip(self.drives, self._lowered_by, strict=True):
+            drive.advance(now, dt, lowering_action is not None and lowered_by == lowering_action)
+        if self.advance_schedule and self._fixed_phase is None:
+            self._learning.schedule.advance(dt)
+
     def run(self, duration_s: float, on_tick: Callable[[Tick], None] | None = None) -> None:
         """Tick every ``tick_s`` for ``duration_s`` of clock time (wall time on the robot)."""
         until = self.clock.now() + duration_s
@@ -333,7 +348,9 @@ class DmsLoop:
         dominant, position = self.pending
         allowed = self._learning.table.allowed(dominant, position.value)
         if action not in allowed:
-            raise ValueError(f"{action!r} is not allowed when the user is {position.value} (allowed: {', '.join(allowed)})")
+            raise ValueError(
+                f"{action!r} is not allowed when the user is {position.value} (allowed: {', '.join(allowed)})"
+            )
         self.pending = None
         values = [d.value for d in self.drives]
         self._decide(self.clock.now(), dominant, position, False, False, values, action)

@@ -209,7 +209,9 @@ class LearningParams:
                 raise ValueError(f"allowed.{position}: at least one action must be allowed in every position")
             for action in actions:
                 if action not in ACTION_NAMES:
-                    raise ValueError(f"allowed.{position}: unknown action {action!r} (known: {', '.join(ACTION_NAMES)})")
+                    raise ValueError(
+                        f"allowed.{position}: unknown action {action!r} (known: {', '.join(ACTION_NAMES)})"
+                    )
         unknown = sorted(set(self.allowed) - set(POSITION_NAMES))
         if unknown:
             raise ValueError(f"allowed: unknown positions {unknown} (known: {', '.join(POSITION_NAMES)})")
@@ -323,7 +325,9 @@ class DmsParams:
         _finite("confirm_s", self.confirm_s, minimum=0.0)
         for position in self.interrupt_on_positions:
             if position not in POSITION_NAMES:
-                raise ValueError(f"interrupt_on_positions: unknown position {position!r} (known: {', '.join(POSITION_NAMES)})")
+                raise ValueError(
+                    f"interrupt_on_positions: unknown position {position!r} (known: {', '.join(POSITION_NAMES)})"
+                )
         for innate in self.learning.innate:
             if innate.motivation not in motivations:
                 raise ValueError(f"innate value: unknown motivation {innate.motivation!r} (known: {motivations})")

@@ -105,8 +105,8 @@ def report_markdown(result: SimResult, *, plot_name: str | None = "wellbeing.png
         "| motivation | position | action | Q | visits |",
         "|---|---|---|---|---|",
     ]
-    for m, p, a, q, n in result.table.items():
-        lines.append(f"| {m} | {p} | {a} | {q:.2f} | {n} |")
+    for mot, pos, act, q, n in result.table.items():
+        lines.append(f"| {mot} | {pos} | {act} | {q:.2f} | {n} |")
     lines += [
         "",
         "The simulated user's behaviour and the behaviours' durations are assumptions (the paper does not give "

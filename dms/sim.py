@@ -105,7 +105,9 @@ class SimResult:
             "exploitation": {"wellbeing_mean": _num(ix_m), "wellbeing_std": _num(ix_s)},
             "paper": {k: {"wellbeing_mean": m, "wellbeing_std": s} for k, (m, s) in PAPER_WELLBEING.items()},
             "phases": {
-                name: dict(zip(("wellbeing_mean", "wellbeing_std"), map(_num, mean_std(self.wellbeing[name])), strict=True))
+                name: dict(
+                    zip(("wellbeing_mean", "wellbeing_std"), map(_num, mean_std(self.wellbeing[name])), strict=True)
+                )
                 for name in self.phases
             },
             "policy": self.policy,
@@ -154,7 +156,9 @@ class Progress:
         self._shown = pct
         bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
         elapsed = time.perf_counter() - self._start
-        self.stream.write(f"\r{self.label} [{bar}] {pct:3d}% {done / 60:6.1f} min simulated, {elapsed:5.1f} s {note:16}")
+        self.stream.write(
+            f"\r{self.label} [{bar}] {pct:3d}% {done / 60:6.1f} min simulated, {elapsed:5.1f} s {note:16}"
+        )
         self.stream.flush()
 
     def close(self) -> None:
@@ -204,7 +208,9 @@ class Simulation:
             seated_distance_m=self.sim.seated_distance_m,
         )
         self.user.robot_utterances = frozenset(self.params.behaviours.attract_attention.utterances)
-        self.source = make_position_source(perception, self.robot, self.user, self.clock, confirm_s=self.params.confirm_s)
+        self.source = make_position_source(
+            perception, self.robot, self.user, self.clock, confirm_s=self.params.confirm_s
+        )
         self.policies = policies if policies is not None else PolicyBook(self.params)
         self.loop = DmsLoop(
             self.robot,
@@ -258,6 +264,7 @@ class Simulation:
             if progress is not None and n % 60 == 0:
                 progress.update(now - start_t + tick_s, rec.phase)
             clock.advance(tick_s)
+        loop.sync()
         if progress is not None:
             progress.update(total, "done")
         wall = time.perf_counter() - wall0
@@ -306,7 +313,9 @@ def run_paper(
     progress: Progress | None = None,
 ) -> SimResult:
     """Run the whole experiment for one seed and return its result (the robot is closed after)."""
-    simulation = Simulation(params, sim, seed=seed, profile=profile, perception=perception, policies=policies, trace=trace)
+    simulation = Simulation(
+        params, sim, seed=seed, profile=profile, perception=perception, policies=policies, trace=trace
+    )
     try:
         return simulation.run(progress=progress)
     finally:

@@ -70,7 +70,9 @@ def make_position_source(
         try:
             perception = importlib.import_module("dms.perception")
         except ImportError as exc:
-            raise ValueError(f"perception 'camera' needs the dms.perception package, which is not installed: {exc}") from None
+            raise ValueError(
+                f"perception 'camera' needs the dms.perception package, which is not installed: {exc}"
+            ) from None
         if scene_provider is not None:
             _install_renderer(robot, scene_provider)
         detector: UserPositionSource = perception.UserDetector(robot.camera, perception_params, clock=clock)

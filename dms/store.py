@@ -132,7 +132,8 @@ class PolicyStore:
                 )
                 self._db.execute(
                     "INSERT INTO learning_state VALUES (?, ?, ?, ?) ON CONFLICT(user_id) DO UPDATE SET "
-                    "phase = excluded.phase, phase_elapsed_s = excluded.phase_elapsed_s, decisions = excluded.decisions",
+                    "phase = excluded.phase, phase_elapsed_s = excluded.phase_elapsed_s, "
+                    "decisions = excluded.decisions",
                     (learning.user_id, learning.schedule.phase.name, learning.schedule.elapsed_s, learning.decisions),
                 )
 

@@ -110,7 +110,9 @@ def test_attract_attention_speaks_and_waves(fake_robot: Robot, sim_clock: Simula
 def test_a_finished_game_satiates_interaction(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
     scene = StaticScene(SceneState.near())
     decisions: list[Decision] = []
-    loop = make_loop(fake_robot, scene, innate(("social", "near", "play_game"), social_only=True), on_decision=decisions.append)
+    loop = make_loop(
+        fake_robot, scene, innate(("social", "near", "play_game"), social_only=True), on_decision=decisions.append
+    )
     tablet = fake_robot.tablet
     for _ in range(400):
         loop.tick()
@@ -133,7 +135,9 @@ def test_a_finished_game_satiates_interaction(fake_robot: Robot, sim_clock: Simu
 def test_game_ends_unfinished_when_the_user_leaves(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
     scene = StaticScene(SceneState.near())
     decisions: list[Decision] = []
-    loop = make_loop(fake_robot, scene, innate(("social", "near", "play_game"), social_only=True), on_decision=decisions.append)
+    loop = make_loop(
+        fake_robot, scene, innate(("social", "near", "play_game"), social_only=True), on_decision=decisions.append
+    )
     run(loop, sim_clock, 165)
     assert loop.behaviour is not None and loop.behaviour.action == "play_game"
     scene.state = SceneState.absent()

@@ -1,0 +1,76 @@
+"""The Gymnasium-style environment."""
+
+from __future__ import annotations
+
+import random
+
+import pytest
+
+from dms.env import MiniDmsEnv
+from dms.params import ACTION_NAMES
+
+
+def test_reset_and_step() -> None:
+    env = MiniDmsEnv(episode_s=1800.0)
+    obs, info = env.reset(seed=3)
+    assert env.observation_space.contains(obs) and env.decode(obs) == info["state"]
+    rng = random.Random(0)
+    total = 0.0
+    steps = 0
+    truncated = False
+    while not truncated:
+        allowed = [i for i, ok in enumerate(info["action_mask"]) if ok]
+        assert allowed
+        obs, reward, terminated, truncated, info = env.step(rng.choice(allowed))
+        assert terminated is False and isinstance(reward, float)
+        total += reward
+        steps += 1
+    assert steps > 5 and info["t_s"] >= 1800.0
+    with pytest.raises(RuntimeError):
+        env.step(1)
+    env.close()
+
+
+def test_same_seed_same_episode() -> None:
+    def episode(seed: int) -> list[tuple[int, float]]:
+        env = MiniDmsEnv(episode_s=900.0)
+        _, info = env.reset(seed=seed)
+        out = []
+        truncated = False
+        while not truncated:
+            action = max(i for i, ok in enumerate(info["action_mask"]) if ok)
+            obs, r, _, truncated, info = env.step(action)
+            out.append((obs, round(r, 9)))
+        env.close()
+        return out
+
+    assert episode(4) == episode(4)
+
+
+def test_masked_actions_are_rejected() -> None:
+    env = MiniDmsEnv(episode_s=600.0)
+    _, info = env.reset(seed=0)
+    if info["state"][1] != "near":
+        with pytest.raises(ValueError, match="not allowed"):
+            env.step(ACTION_NAMES.index("play_game"))
+    with pytest.raises(ValueError):
+        env.step(7)
+    env.close()
+    with pytest.raises(ValueError, match="profile"):
+        MiniDmsEnv(profile="ghost")
+
+
+def test_play_game_when_near_satiates_interaction() -> None:
+    """A learner can find the paper's policy: call the user, then play."""
+    env = MiniDmsEnv(episode_s=3600.0)
+    _, info = env.reset(seed=1)
+    rewards = []
+    truncated = False
+    while not truncated:
+        m, p = info["state"]
+        action = ("play_game" if p == "near" else "attract_attention") if m == "social" else "sleep"
+        _, r, _, truncated, info = env.step(ACTION_NAMES.index(action))
+        if action == "play_game":
+            rewards.append(r)
+    assert rewards and max(rewards) > 10.0
+    env.close()
