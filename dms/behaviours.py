@@ -164,7 +164,7 @@ class PlayGame(Behaviour):
         if not self.completed:
             robot.tablet.clear()
         robot.leds.set_cheeks(RGB(0, 0, 0))
-        robot.eyes.show(Expression.OPEN)
+        # The eyes stay happy after a game (until the next expression): one redraw less per game.
 
 
 class AttractAttention(Behaviour):

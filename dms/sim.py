@@ -240,6 +240,7 @@ class Simulation:
         counts: dict[str, dict[str, int]] = {name: {} for name in phases}
         trace = self.trace
         write = trace.write if trace is not None else None
+        fmt = row_format(len(params.drives))
         if write is not None:
             write(",".join(trace_header(params)) + "\n")
         clock = self.clock
@@ -259,7 +260,8 @@ class Simulation:
                 c = counts[rec.phase]
                 c[behaviour.action] = c.get(behaviour.action, 0) + 1
             if write is not None:
-                write(_row(rec))
+                write(fmt % (rec.t, rec.phase, *rec.drives, *rec.motivations, rec.dominant or "none",
+                             rec.position.value, rec.action or "none", rec.wellbeing_pct))  # fmt: skip
             n += 1
             if progress is not None and n % 60 == 0:
                 progress.update(now - start_t + tick_s, rec.phase)
@@ -292,13 +294,17 @@ def _derive(seed: int, *parts: str) -> int:
     return h
 
 
-def _row(rec: Tick) -> str:
-    drives = ",".join(f"{v:.3f}" for v in rec.drives)
-    motivations = ",".join(f"{v:.3f}" for v in rec.motivations)
-    return (
-        f"{rec.t:.0f},{rec.phase},{drives},{motivations},{rec.dominant or 'none'},"
-        f"{rec.position.value},{rec.action or 'none'},{rec.wellbeing_pct:.3f}\n"
-    )
+def row_format(n_drives: int) -> str:
+    """The %-format of one trace row for ``n_drives`` drives (and as many motivations)."""
+    return "%.0f,%s," + "%.3f," * (2 * n_drives) + "%s,%s,%s,%.3f\n"
+
+
+def _row(rec: Tick, fmt: str | None = None) -> str:
+    fmt = fmt if fmt is not None else row_format(len(rec.drives))
+    return fmt % (
+        rec.t, rec.phase, *rec.drives, *rec.motivations, rec.dominant or "none", rec.position.value,
+        rec.action or "none", rec.wellbeing_pct,
+    )  # fmt: skip
 
 
 def run_paper(
