@@ -1,0 +1,43 @@
+"""The driver registry: lazy built-ins and the ``mini_hw.drivers`` entry-point group."""
+
+from __future__ import annotations
+
+from importlib import metadata
+from typing import Any
+
+import pytest
+
+from hal_fakes import FakeLeds
+from mini_hw import DriverUnavailableError, Robot, parse_config
+from mini_hw import registry
+
+
+class FakeEntryPoint:
+    def __init__(self, name: str, value: str) -> None:
+        self.name = name
+        self.value = value
+
+
+def test_entry_points_add_drivers(monkeypatch: pytest.MonkeyPatch) -> None:
+    def entry_points(group: str) -> list[Any]:
+        assert group == "mini_hw.drivers"
+        return [FakeEntryPoint("leds.party", "hal_fakes.leds:FakeLeds"), FakeEntryPoint("nonsense", "x:y")]
+
+    monkeypatch.setattr(metadata, "entry_points", entry_points)
+    assert registry.available_drivers("leds")["party"] == "hal_fakes.leds:FakeLeds"
+    robot = Robot.from_config(parse_config({"leds": {"driver": "party"}}))
+    assert isinstance(robot.leds, FakeLeds)
+
+
+def test_unknown_kind_and_driver() -> None:
+    with pytest.raises(DriverUnavailableError, match="no such device kind"):
+        registry.available_drivers("jetpack")
+    with pytest.raises(DriverUnavailableError, match=r"unknown driver 'x' \(available: .*fake"):
+        registry.load_driver("leds", "x")
+
+
+def test_every_builtin_driver_is_importable_and_implements_its_interface() -> None:
+    for kind, drivers in registry.BUILTIN_DRIVERS.items():
+        for name in drivers:
+            # The test extra installs every optional dependency, so every driver must import here.
+            assert issubclass(registry.load_driver(kind, name), registry.DEVICE_KINDS[kind])
