@@ -50,5 +50,3 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("mini: interrupted", file=sys.stderr)
         return 130
-
-

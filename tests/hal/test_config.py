@@ -77,7 +77,9 @@ def test_missing_file(tmp_path: Path) -> None:
 def test_a_driver_that_cannot_be_imported_is_an_error_not_a_fake(monkeypatch: pytest.MonkeyPatch) -> None:
     from mini_hw import registry
 
-    monkeypatch.setitem(registry.BUILTIN_DRIVERS, "camera", {"fake": "hal_fakes.camera:FakeCamera", "ds325": "no_such_mod:X"})
+    monkeypatch.setitem(
+        registry.BUILTIN_DRIVERS, "camera", {"fake": "hal_fakes.camera:FakeCamera", "ds325": "no_such_mod:X"}
+    )
     with pytest.raises(ConfigError, match="driver 'ds325' cannot be imported from 'no_such_mod'"):
         parse_config({"camera": {"driver": "ds325"}})
 
@@ -114,3 +116,21 @@ def test_example_config_in_the_repo_is_valid() -> None:
     root = Path(__file__).resolve().parents[2]
     cfg = load_config(root / "configs" / "fake.toml")
     assert cfg.devices["servos"].driver == "fake"
+
+
+def test_every_driver_parameter_is_documented() -> None:
+    """docs/config.md is the full reference: every parameter of every built-in driver is in it."""
+    import dataclasses
+
+    from mini_hw import registry
+
+    root = Path(__file__).resolve().parents[2]
+    doc = (root / "docs" / "config.md").read_text(encoding="utf-8")
+    missing = []
+    for kind, drivers in registry.BUILTIN_DRIVERS.items():
+        for name in drivers:
+            assert f'"{name}"' in doc or f"`{name}`" in doc, f"driver {kind}.{name} is not in docs/config.md"
+            for f in dataclasses.fields(registry.load_driver(kind, name).Params):
+                if f"`{f.name}`" not in doc and f"`{f.name}." not in doc:
+                    missing.append(f"{kind}.{name}: {f.name}")
+    assert missing == [], f"undocumented parameters: {missing}"

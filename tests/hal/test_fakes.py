@@ -105,7 +105,11 @@ def test_camera_frames_pushed_and_rendered(clock: SimulatedClock) -> None:
 
         def source(t: float, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             calls.append(n)
-            return (np.full((720, 1280, 3), 7, np.uint8), np.zeros((240, 320), np.uint16), np.zeros((240, 320), np.uint16))
+            return (
+                np.full((720, 1280, 3), 7, np.uint8),
+                np.zeros((240, 320), np.uint16),
+                np.zeros((240, 320), np.uint16),
+            )
 
         camera.set_frame_source(source)
         assert camera.read().color[0, 0, 0] == 7

@@ -8,8 +8,7 @@ from typing import Any
 import pytest
 
 from hal_fakes import FakeLeds
-from mini_hw import DriverUnavailableError, Robot, parse_config
-from mini_hw import registry
+from mini_hw import DriverUnavailableError, Robot, parse_config, registry
 
 
 class FakeEntryPoint:
