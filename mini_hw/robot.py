@@ -104,9 +104,7 @@ class Robot:
             return
         try:
             servos.move(servos.rest_pose())
-            until = self.clock.now() + self.rest_timeout_s
-            while servos.is_moving() and self.clock.now() < until:
-                self.clock.sleep(0.02)
+            servos.wait_until_still(self.rest_timeout_s)
         finally:
             servos.set_torque(False)
 

@@ -13,9 +13,9 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
-from mini_hw.clock import Clock
+from mini_hw.clock import Clock, deadline
 from mini_hw.device import Device
-from mini_hw.errors import InvalidCommandError, JointLimitError
+from mini_hw.errors import DeviceTimeoutError, InvalidCommandError, JointLimitError
 
 JOINT_NAMES: tuple[str, ...] = ("base", "left_arm", "right_arm", "head_pan", "head_tilt")
 
@@ -167,6 +167,15 @@ class Servos(Device):
         if joint is not None and joint not in self.joints:
             raise JointLimitError(self.name, joint, "unknown joint")
         return self._is_moving(joint)
+
+    def wait_until_still(self, timeout: float | None = 10.0, poll_s: float = 0.02) -> None:
+        """Block (on the injected clock) until no joint moves; raise :class:`DeviceTimeoutError`
+        if they are still moving after ``timeout`` seconds (``None``: wait forever)."""
+        until = deadline(self.clock, timeout)
+        while self.is_moving():
+            if until is not None and self.clock.now() >= until:
+                raise DeviceTimeoutError(self.name, f"joints still moving after {timeout} s")
+            self.clock.sleep(poll_s)
 
     def rest_pose(self) -> dict[str, float]:
         """The configured rest angle of every joint."""

@@ -165,3 +165,13 @@ def test_speaker_busy_for_the_length_of_the_text(clock: SimulatedClock) -> None:
         assert speaker.is_busy
         clock.advance(0.2)
         assert not speaker.is_busy
+
+
+def test_wait_until_still_uses_the_clock_and_times_out(clock: SimulatedClock) -> None:
+    with FakeServos(clock=clock) as servos:
+        servos.move({"base": 60.0}, speed_dps=10.0)
+        with pytest.raises(DeviceTimeoutError, match="still moving after 1.0 s"):
+            servos.wait_until_still(timeout=1.0)
+        servos.wait_until_still(timeout=10.0)
+        assert servos.positions()["base"] == pytest.approx(60.0)
+        assert clock.now() == pytest.approx(6.0, abs=0.05)
