@@ -86,6 +86,21 @@ def _params(config: str | None) -> tuple[Any, Any]:
     return cfg.section("dms", DmsParams), cfg.section("sim", SimParams)
 
 
+def _perception_params(config: str | None, kind: str) -> Any:
+    """The ``[perception]`` table for the camera detector (None: its defaults, or not needed)."""
+    if kind != "camera" or config is None:
+        return None
+    import importlib
+
+    from mini_hw.config import load_config
+
+    try:
+        params_cls = importlib.import_module("dms.perception").PerceptionParams
+    except (ImportError, AttributeError):
+        return None  # make_position_source reports the missing package
+    return load_config(config).section("perception", params_cls)
+
+
 def _progress(args: argparse.Namespace, label: str, total: float) -> Any:
     from dms.sim import Progress
 
@@ -100,7 +115,8 @@ def _run_one(args: argparse.Namespace, params: Any, sim: Any, out: Path, seed: i
     out.mkdir(parents=True, exist_ok=True)
     with (out / "trace.csv").open("w", encoding="utf-8", newline="") as trace:
         simulation = Simulation(params, sim, seed=seed, profile=profile, user_id=user_id, perception=args.perception,
-                                policies=book, trace=trace)  # fmt: skip
+                                policies=book, trace=trace,
+                                perception_params=_perception_params(args.config, args.perception))  # fmt: skip
         try:
             progress = _progress(args, label, simulation.loop.learning.schedule.total_s)
             result = simulation.run(progress=progress)

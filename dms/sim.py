@@ -186,6 +186,7 @@ class Simulation:
         policies: PolicyBook | None = None,
         trace: IO[str] | None = None,
         on_decision: Callable[[Decision], None] | None = None,
+        perception_params: Any = None,
     ) -> None:
         self.params = params if params is not None else DmsParams()
         self.sim = sim if sim is not None else SimParams()

@@ -83,11 +83,12 @@ def make_position_source(
 def _install_renderer(robot: Robot, scene_provider: SceneProvider) -> None:
     """Make the fake camera show the simulated scene (hal_fakes.world's renderer)."""
     try:
-        world = importlib.import_module("hal_fakes.world")
-        renderer_cls = world.SceneRenderer
+        renderer_cls = importlib.import_module("hal_fakes.world.render").SceneRenderer
     except (ImportError, AttributeError) as exc:
-        raise ValueError(f"perception 'camera' on the fake robot needs hal_fakes.world.SceneRenderer: {exc}") from None
+        raise ValueError(
+            f"perception 'camera' on the fake robot needs hal_fakes.world.render.SceneRenderer: {exc}"
+        ) from None
     set_source = getattr(robot.camera, "set_frame_source", None)
     if set_source is None:
         raise ValueError("perception 'camera' with a simulated scene needs the fake camera (set_frame_source)")
-    set_source(renderer_cls(scene_provider, robot.camera.info))
+    set_source(renderer_cls(scene_provider, info=robot.camera.info))
