@@ -12,7 +12,16 @@ from hypothesis import strategies as st
 from dms.learning import QTable, boltzmann_choice, boltzmann_probabilities, q_update
 from dms.model import Drive, dominant_index, motivation_intensity, stimulus_for, wellbeing, wellbeing_pct
 from dms.params import DmsParams, InnateValue, LearningParams, paper_drives
-from dms.testing import DriveMachine, dms_params, drive_machine, drive_params, finite_q, temperatures, time_steps
+from dms.testing import (
+    DriveMachine,
+    dms_params,
+    drive_machine,
+    drive_params,
+    finite_q,
+    loop_machine,
+    temperatures,
+    time_steps,
+)
 
 INTERACTION, REST = paper_drives()
 
@@ -275,3 +284,8 @@ def test_machine_on_drawn_parameters(params) -> None:  # type: ignore[no-untyped
         machine.motivations_and_dominance()
         machine.wellbeing_identity()
     assert isinstance(machine, DriveMachine)
+
+
+# -- the whole loop on the fakes, stateful ---------------------------------------------------------
+TestLoop = loop_machine(DmsParams()).TestCase
+TestLoop.settings = settings(max_examples=12, stateful_step_count=25, deadline=None)
