@@ -221,3 +221,29 @@ def test_q_table_copy_and_equality() -> None:
     assert c == t
     c.set("social", "far", "sleep", 4.0)
     assert c != t
+
+
+def test_run_on_robot_saves_and_resumes(fake_robot: Robot, sim_clock: SimulatedClock, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from dms.run import run_on_robot
+    from dms.store import PolicyStore
+
+    db = tmp_path / "robot.sqlite"
+    with PolicyStore(db) as store:
+        loop = run_on_robot(fake_robot, OracleSource(StaticScene(SceneState.far())), DmsParams(), store=store,
+                            user_id="ana", duration_s=600.0, save_every_s=120.0, rng=random.Random(0))  # fmt: skip
+    assert sim_clock.now() == pytest.approx(600.0)
+    assert loop.behaviour is None  # stopped and left neutral
+    with PolicyStore(db) as store:
+        book = store.load_book(DmsParams())
+    assert book.get("ana").schedule.elapsed_s == pytest.approx(600.0)
+    assert book.get("ana").decisions == loop.learning.decisions > 0
+    with pytest.raises(ValueError, match="duration"):
+        run_on_robot(fake_robot, OracleSource(StaticScene()), duration_s=-1.0)
+
+
+def test_dms_run_rejects_bad_arguments(capsys: pytest.CaptureFixture[str]) -> None:
+    from mini_hw.cli import main
+
+    assert main(["dms", "run", "--duration", "-3"]) == 2
+    assert "--duration" in capsys.readouterr().err
+    assert main(["dms", "run", "--save-every", "0"]) == 2

@@ -186,3 +186,27 @@ def test_seed_parsing_and_evaluation() -> None:
     assert not evaluate([good] * 7 + [bad] * 3)["passed"]
     assert "social.far=sleep" in format_check(check)
     assert matches_paper_policy(PAPER_POLICY) and not matches_paper_policy(bad["policy"])  # type: ignore[arg-type]
+
+
+def test_progress_bar_only_when_enabled() -> None:
+    from dms.sim import Progress
+
+    stream = io.StringIO()
+    p = Progress(600.0, enabled=True, stream=stream, label="seed 0")
+    for t in range(0, 601, 60):
+        p.update(float(t), "exploration_1")
+    p.close()
+    text = stream.getvalue()
+    assert "seed 0 [" in text and "100%" in text and text.endswith("\n")
+    quiet = io.StringIO()
+    q = Progress(600.0, enabled=False, stream=quiet)
+    q.update(300.0)
+    q.close()
+    assert quiet.getvalue() == ""
+
+
+def test_no_progress_bar_when_not_a_tty(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    cfg = tmp_path / "short.toml"
+    cfg.write_text("[[dms.phases]]\nname = 'e'\nduration_min = 2\nalpha = 0.5\ntemperature = 100\n")
+    assert main(["sim", "paper", "--config", str(cfg), "--out", str(tmp_path / "o"), "--no-plot"]) == 0
+    assert capsys.readouterr().err == ""  # stderr is not a terminal under pytest

@@ -1,0 +1,64 @@
+"""Run the decision-making system on a robot (real drivers from a config, or the fakes).
+
+:func:`run_on_robot` is what ``mini dms run`` does: it loads the learning of the stored users,
+ticks a :class:`~dms.loop.DmsLoop` at ``tick_s`` on the robot's clock for ``duration_s`` (or until
+interrupted), saves the learning every ``save_every_s`` and when it stops — also on Ctrl-C or an
+error — and leaves the robot in its neutral look.
+"""
+
+from __future__ import annotations
+
+import random
+from collections.abc import Callable
+
+from dms.loop import DmsLoop, Tick
+from dms.params import DmsParams
+from dms.policy import DEFAULT_USER, PolicyBook
+from dms.store import PolicyStore
+from dms.user_position import UserPositionSource
+from mini_hw.robot import Robot
+
+
+def run_on_robot(
+    robot: Robot,
+    source: UserPositionSource,
+    params: DmsParams | None = None,
+    *,
+    store: PolicyStore | None = None,
+    user_id: str = DEFAULT_USER,
+    duration_s: float | None = None,
+    save_every_s: float = 60.0,
+    rng: random.Random | None = None,
+    on_tick: Callable[[Tick], None] | None = None,
+) -> DmsLoop:
+    """Run until ``duration_s`` of clock time passed (None: until interrupted); returns the loop."""
+    params = params if params is not None else DmsParams()
+    if duration_s is not None and duration_s < 0:
+        raise ValueError(f"duration must be >= 0 s, got {duration_s}")
+    if not save_every_s > 0:
+        raise ValueError(f"save_every_s must be > 0, got {save_every_s}")
+    book = PolicyBook(params)
+    if store is not None:
+        store.load(book)
+    loop = DmsLoop(robot, source, params, policies=book, user_id=user_id, rng=rng)
+    clock = robot.clock
+    start = clock.now()
+    next_tick = start
+    next_save = start + save_every_s
+    try:
+        while duration_s is None or clock.now() - start < duration_s:
+            record = loop.tick()
+            if on_tick is not None:
+                on_tick(record)
+            now = clock.now()
+            if store is not None and now >= next_save:
+                store.save(book)
+                next_save = now + save_every_s
+            next_tick += params.tick_s
+            clock.sleep(max(0.0, next_tick - clock.now()))
+    finally:
+        loop.sync()
+        loop.stop()
+        if store is not None:
+            store.save(book)
+    return loop
