@@ -22,9 +22,9 @@ ENTRY_POINT_GROUP = "mini_hw.drivers"
 
 BUILTIN_DRIVERS: dict[str, dict[str, str]] = {
     "camera": {"fake": "hal_fakes.camera:FakeCamera"},
-    "touch": {"fake": "hal_fakes.touch:FakeTouchSensors"},
+    "touch": {"fake": "hal_fakes.touch:FakeTouchSensors", "bodyboard": "drivers.bodyboard.touch:CanTouchSensors"},
     "voice": {"fake": "hal_fakes.voice:FakeVoiceActivity"},
-    "leds": {"fake": "hal_fakes.leds:FakeLeds"},
+    "leds": {"fake": "hal_fakes.leds:FakeLeds", "bodyboard": "drivers.bodyboard.leds:CanLeds"},
     "eyes": {"fake": "hal_fakes.eyes:FakeEyes"},
     "servos": {"fake": "hal_fakes.servos:FakeServos"},
     "tablet": {"fake": "hal_fakes.tablet:FakeTablet"},

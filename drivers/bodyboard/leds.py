@@ -1,0 +1,100 @@
+"""LEDs of the body board, over CAN: heart, cheeks, the 8-LED vu-meter mouth, brightness.
+
+Each command is one frame from the DBC, acknowledged by the board with ``LED_ACK`` carrying the
+command's sequence number; the driver waits up to ``ack_timeout_s`` for it, so a call that returns
+means the board shows the new state (set ``ack_timeout_s = 0`` for fire-and-forget).
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+from typing import Any
+
+from drivers.bodyboard.link import BodyBoardLink, BusParams, LinkStats, acquire_link, release_link
+from mini_hw.clock import Clock
+from mini_hw.device import DeviceHealth
+from mini_hw.devices.leds import RGB, CheekSide, Leds
+from mini_hw.errors import DeviceClosedError, HalError
+from mini_hw.events import FaultEvent
+
+
+@dataclass(frozen=True)
+class CanLedParams(BusParams):
+    """The body board's LEDs; same bus settings as the touch pads when both are on one board."""
+
+    def __post_init__(self) -> None:
+        self.check_bus_params()
+
+
+class CanLeds(Leds):
+    """Driver ``"bodyboard"`` for the leds slot. Thread-safe (the speaker drives the mouth from its
+    own thread while the decision loop sets the heart)."""
+
+    Params = CanLedParams
+
+    def __init__(self, params: Any = None, *, clock: Clock | None = None, name: str | None = None):
+        super().__init__(params, clock=clock, name=name)
+        self._link: BodyBoardLink | None = None
+        self._send_lock = threading.Lock()
+
+    def _open(self) -> None:
+        self._link = acquire_link(self.params, self.clock, self.name, self)
+
+    def _close(self) -> None:
+        link, self._link = self._link, None
+        if link is not None:
+            release_link(link, self)
+
+    def _require_link(self) -> BodyBoardLink:
+        link = self._link
+        if link is None:
+            raise DeviceClosedError(self.name, "device is not open (call open() first)")
+        link.raise_if_failed()
+        return link
+
+    # -- listener callbacks ------------------------------------------------------------------
+    def on_touch_status(self, mask: int, t: float) -> None:
+        """Not an LED matter."""
+
+    def on_tick(self, now: float) -> None:
+        """Nothing timed on the LED side."""
+
+    def on_fault(self, error: HalError | None, t: float, recovered: bool) -> None:
+        self._faults.put(FaultEvent(self.name, t, error, recovered))
+
+    # -- hooks -------------------------------------------------------------------------------
+    def _set_heart(self, color: RGB, bpm: float) -> None:
+        link = self._require_link()
+        with self._send_lock:
+            link.command(lambda seq: link.protocol.heart(color, bpm, seq), self.name)
+
+    def _set_cheek(self, side: CheekSide, color: RGB) -> None:
+        link = self._require_link()
+        with self._send_lock:
+            link.command(lambda seq: link.protocol.cheek(side, color, seq), self.name)
+
+    def _set_mouth(self, level: int, color: RGB) -> None:
+        link = self._require_link()
+        with self._send_lock:
+            link.command(lambda seq: link.protocol.mouth(level, color, seq), self.name)
+
+    def _set_brightness(self, brightness: float) -> None:
+        link = self._require_link()
+        with self._send_lock:
+            link.command(lambda seq: link.protocol.brightness(brightness, seq), self.name)
+
+    def health(self) -> DeviceHealth:
+        if not self.is_open or self._link is None:
+            return DeviceHealth(False, "closed")
+        return self._link.health()
+
+    @property
+    def stats(self) -> LinkStats:
+        if self._link is None:
+            raise DeviceClosedError(self.name, "device is not open (call open() first)")
+        return self._link.stats
+
+    @property
+    def link(self) -> BodyBoardLink | None:
+        return self._link

@@ -1,0 +1,122 @@
+"""Touch pads of the body board, over CAN.
+
+The board sends ``TOUCH_STATUS`` (raw pad bit mask, stamped with its millisecond clock) on every
+change and every 50 ms. The driver maps the board's time onto the robot's clock, debounces each pad
+(:class:`~drivers.bodyboard.debounce.PadDebouncer`) and queues :class:`TouchEvent` s stamped with the
+time the touch began.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+from typing import Any
+
+from drivers.bodyboard.debounce import PadDebouncer
+from drivers.bodyboard.link import BodyBoardLink, BusParams, LinkStats, acquire_link, release_link
+from drivers.bodyboard.protocol import MAX_PADS
+from mini_hw.clock import Clock
+from mini_hw.device import DeviceHealth
+from mini_hw.devices.touch import TouchEvent, TouchParams, TouchSensors
+from mini_hw.errors import DeviceClosedError, HalError
+from mini_hw.events import EventQueue, FaultEvent
+
+CONFIRM_GRACE_S = 0.02
+"""When no new frame arrives, a pending change is confirmed by the clock only this long after its
+debounce time, so that a contradicting frame still in flight on the bus wins."""
+
+
+@dataclass(frozen=True)
+class CanTouchParams(TouchParams, BusParams):
+    """Touch pads on the body board. ``pads`` are named in the order of the board's bits."""
+
+    debounce_s: float = 0.03
+    """A pad's new state must hold this long to count (0 disables debouncing)."""
+
+    def __post_init__(self) -> None:
+        TouchParams.__post_init__(self)
+        self.check_bus_params()
+        if len(self.pads) > MAX_PADS:
+            raise ValueError(f"the body board has at most {MAX_PADS} pads, got {len(self.pads)}")
+        if not self.debounce_s >= 0:
+            raise ValueError(f"debounce_s must be >= 0, got {self.debounce_s}")
+
+
+class CanTouchSensors(TouchSensors):
+    """Driver ``"bodyboard"`` for the touch slot."""
+
+    Params = CanTouchParams
+
+    def __init__(self, params: Any = None, *, clock: Clock | None = None, name: str | None = None):
+        super().__init__(params, clock=clock, name=name)
+        self._link: BodyBoardLink | None = None
+        self._lock = threading.Lock()
+        self._debouncer = PadDebouncer(self.params.pads, self.params.debounce_s)
+        self._events: EventQueue[TouchEvent] = EventQueue()
+        self._initialised = False
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def _open(self) -> None:
+        self._debouncer = PadDebouncer(self.params.pads, self.params.debounce_s)
+        self._events = EventQueue()
+        self._initialised = False
+        self._link = acquire_link(self.params, self.clock, self.name, self)
+
+    def _close(self) -> None:
+        link, self._link = self._link, None
+        if link is not None:
+            release_link(link, self)
+
+    def _require_link(self) -> BodyBoardLink:
+        link = self._link
+        if link is None:
+            raise DeviceClosedError(self.name, "device is not open (call open() first)")
+        link.raise_if_failed()
+        return link
+
+    # -- listener callbacks (reader thread) --------------------------------------------------
+    def on_touch_status(self, mask: int, t: float) -> None:
+        with self._lock:
+            if not self._initialised:
+                # The first status after open is the state the pads are in, not a change.
+                self._debouncer.reset(mask)
+                self._initialised = True
+                return
+            for event in self._debouncer.update(mask, t):
+                self._events.put(event)
+
+    def on_tick(self, now: float) -> None:
+        with self._lock:
+            for event in self._debouncer.tick(now - CONFIRM_GRACE_S):
+                self._events.put(event)
+
+    def on_fault(self, error: HalError | None, t: float, recovered: bool) -> None:
+        self._faults.put(FaultEvent(self.name, t, error, recovered))
+
+    # -- the interface -----------------------------------------------------------------------
+    def _state(self) -> dict[str, bool]:
+        link = self._require_link()
+        link.supervise(self.clock.now())
+        with self._lock:
+            return dict(self._debouncer.stable)
+
+    def _poll_events(self) -> list[TouchEvent]:
+        link = self._require_link()
+        link.supervise(self.clock.now())
+        return self._events.drain()
+
+    def health(self) -> DeviceHealth:
+        if not self.is_open or self._link is None:
+            return DeviceHealth(False, "closed")
+        return self._link.health()
+
+    @property
+    def stats(self) -> LinkStats:
+        """Frame counters of the shared link (unknown, malformed, heartbeats...)."""
+        if self._link is None:
+            raise DeviceClosedError(self.name, "device is not open (call open() first)")
+        return self._link.stats
+
+    @property
+    def link(self) -> BodyBoardLink | None:
+        return self._link

@@ -1,0 +1,272 @@
+"""An emulated body board on a python-can bus (normally the ``virtual`` interface).
+
+It answers like the firmware: applies and acknowledges LED commands (rejecting out-of-range
+values with ``AckStatus.OUT_OF_RANGE``), answers ``STATUS_REQUEST`` with a heartbeat and a touch
+status, sends a heartbeat every ``heartbeat_period_s`` and a touch status on every pad change and
+every ``status_period_s``, all stamped with its own millisecond clock. Tests script the world
+through it: :meth:`touch` / :meth:`release` pads, :meth:`pause_heartbeat` to simulate a hang,
+:meth:`send_raw` to put garbage on the bus, :meth:`raise_error` for a board fault.
+
+Periodic frames are paced by the injected clock: on a :class:`~mini_hw.clock.SimulatedClock` the
+board sends its heartbeats only as the test advances time, which keeps timing tests deterministic.
+The thread waits only inside ``bus.recv(timeout)``.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass, field, replace
+from types import TracebackType
+from typing import Any
+
+import can
+
+from drivers.bodyboard.protocol import (
+    LED_BRIGHTNESS,
+    LED_CHEEK,
+    LED_HEART,
+    LED_MOUTH,
+    MAX_PADS,
+    AckStatus,
+    BoardState,
+    BodyBoardProtocol,
+    LedCommand,
+    MalformedFrame,
+    StatusRequest,
+)
+from mini_hw.clock import Clock, MonotonicClock
+from mini_hw.devices.leds import RGB, LedState
+
+
+@dataclass
+class EmulatorStats:
+    received: int = 0
+    sent: int = 0
+    acks: int = 0
+    rejected: int = 0
+    ignored: int = 0
+
+
+@dataclass
+class ReceivedCommand:
+    t: float
+    frame_id: int
+    seq: int
+    values: dict[str, Any] = field(default_factory=dict)
+
+
+class BodyBoardEmulator:
+    """The body board's firmware, on ``interface``/``channel``."""
+
+    def __init__(
+        self,
+        channel: str = "mini-bodyboard",
+        *,
+        interface: str = "virtual",
+        clock: Clock | None = None,
+        heartbeat_period_s: float = 0.1,
+        status_period_s: float = 0.05,
+        firmware: tuple[int, int] = (1, 4),
+        poll_s: float = 0.002,
+    ) -> None:
+        self.channel = channel
+        self.interface = interface
+        self.clock: Clock = clock if clock is not None else MonotonicClock()
+        self.heartbeat_period_s = heartbeat_period_s
+        self.status_period_s = status_period_s
+        self.firmware = firmware
+        self.poll_s = poll_s
+        self.protocol = BodyBoardProtocol()
+        self.stats = EmulatorStats()
+        self.leds = LedState()
+        self.commands: list[ReceivedCommand] = []
+        self.board_state = BoardState.OK
+        self.ack_enabled = True
+        self.heartbeat_enabled = True
+        self._pads = 0
+        self._lock = threading.RLock()
+        self._bus: can.BusABC | None = None
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._t0 = 0.0
+        self._next_hb = 0.0
+        self._next_status = 0.0
+        self._hb_counter = 0
+        self._status_counter = 0
+        self._error_counter = 0
+        self.error: BaseException | None = None
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def start(self) -> BodyBoardEmulator:
+        if self._thread is not None:
+            return self
+        self._bus = can.Bus(interface=self.interface, channel=self.channel)
+        self._t0 = self.clock.now()
+        self._next_hb = self._t0
+        self._next_status = self._t0
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name=f"bodyboard-emulator-{self.channel}", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(2.0)
+            self._thread = None
+        if self._bus is not None:
+            self._bus.shutdown()
+            self._bus = None
+
+    def __enter__(self) -> BodyBoardEmulator:
+        return self.start()
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.stop()
+
+    # -- the firmware loop -------------------------------------------------------------------
+    def _run(self) -> None:
+        try:
+            while not self._stop.is_set():
+                bus = self._bus
+                if bus is None:
+                    return
+                msg = bus.recv(timeout=self.poll_s)
+                if msg is not None:
+                    self._handle(msg)
+                self._periodic()
+        except BaseException as exc:  # noqa: BLE001 - kept for the test to see
+            self.error = exc
+            raise
+
+    def board_time_ms(self) -> int:
+        return int(round((self.clock.now() - self._t0) * 1000))
+
+    def _periodic(self) -> None:
+        now = self.clock.now()
+        with self._lock:
+            if self.heartbeat_enabled and now >= self._next_hb:
+                self._send_heartbeat()
+                self._next_hb = now + self.heartbeat_period_s
+            if now >= self._next_status:
+                self._send_status()
+
+    def _send(self, msg: can.Message) -> None:
+        bus = self._bus
+        if bus is None:
+            raise RuntimeError("the emulator is not started")
+        with self._lock:
+            bus.send(msg)
+            self.stats.sent += 1
+
+    def _send_heartbeat(self) -> None:
+        self._hb_counter += 1
+        self._send(
+            self.protocol.heartbeat(self.board_time_ms(), int(self.board_state), self.firmware, self._hb_counter)
+        )
+
+    def _send_status(self) -> None:
+        self._status_counter += 1
+        self._send(self.protocol.touch_status(self._pads, self._status_counter, self.board_time_ms()))
+        self._next_status = self.clock.now() + self.status_period_s
+
+    def _handle(self, msg: can.Message) -> None:
+        with self._lock:
+            self.stats.received += 1
+            try:
+                decoded = self.protocol.decode(msg)
+            except MalformedFrame:
+                decoded = None
+                if msg.arbitration_id in (LED_HEART, LED_CHEEK, LED_MOUTH, LED_BRIGHTNESS) and len(msg.data) >= 1:
+                    # A real board would still acknowledge with the sequence it could read, as rejected.
+                    self.stats.rejected += 1
+                    self._ack(msg.arbitration_id, msg.data[-1], AckStatus.OUT_OF_RANGE)
+                    return
+            if isinstance(decoded, StatusRequest):
+                if self.heartbeat_enabled:
+                    self._send_heartbeat()
+                self._send_status()
+            elif isinstance(decoded, LedCommand):
+                self.commands.append(ReceivedCommand(self.clock.now(), decoded.frame_id, decoded.seq, decoded.values))
+                self._apply(decoded)
+                self._ack(decoded.frame_id, decoded.seq, AckStatus.OK)
+            else:
+                self.stats.ignored += 1
+
+    def _apply(self, cmd: LedCommand) -> None:
+        v = cmd.values
+        if cmd.frame_id == LED_HEART:
+            self.leds = replace(
+                self.leds, heart=RGB(v["HeartRed"], v["HeartGreen"], v["HeartBlue"]), heart_bpm=float(v["HeartBpm"])
+            )
+        elif cmd.frame_id == LED_CHEEK:
+            color = RGB(v["CheekRed"], v["CheekGreen"], v["CheekBlue"])
+            if v["Side"] == 0:
+                self.leds = replace(self.leds, left_cheek=color)
+            else:
+                self.leds = replace(self.leds, right_cheek=color)
+        elif cmd.frame_id == LED_MOUTH:
+            self.leds = replace(
+                self.leds,
+                mouth_level=int(v["MouthLevel"]),
+                mouth_color=RGB(v["MouthRed"], v["MouthGreen"], v["MouthBlue"]),
+            )
+        elif cmd.frame_id == LED_BRIGHTNESS:
+            self.leds = replace(self.leds, brightness=round(v["Brightness"] / 255, 3))
+
+    def _ack(self, frame_id: int, seq: int, status: AckStatus) -> None:
+        if not self.ack_enabled:
+            return
+        self.stats.acks += 1
+        self._send(self.protocol.ack(frame_id, seq, int(status)))
+
+    # -- scripting the world -----------------------------------------------------------------
+    @property
+    def pads(self) -> int:
+        """The raw pad mask (bit i = pad i touched)."""
+        return self._pads
+
+    def set_pads(self, mask: int) -> None:
+        """Set the raw state of every pad; a change is sent at once, like the firmware does."""
+        if not 0 <= mask < 2**MAX_PADS:
+            raise ValueError(f"pad mask must fit {MAX_PADS} bits, got {mask}")
+        with self._lock:
+            changed = mask != self._pads
+            self._pads = mask
+            if changed and self._bus is not None:
+                self._send_status()
+
+    def touch(self, pad: int) -> None:
+        self.set_pads(self._pads | (1 << pad))
+
+    def release(self, pad: int) -> None:
+        self.set_pads(self._pads & ~(1 << pad))
+
+    def pause_heartbeat(self) -> None:
+        """Stop sending heartbeats (a hung board); :meth:`resume_heartbeat` sends one at once."""
+        with self._lock:
+            self.heartbeat_enabled = False
+
+    def resume_heartbeat(self) -> None:
+        with self._lock:
+            self.heartbeat_enabled = True
+            if self._bus is not None:
+                self._send_heartbeat()
+                self._next_hb = self.clock.now() + self.heartbeat_period_s
+
+    def heartbeat_now(self) -> None:
+        """Send one heartbeat immediately (tests use it to move on without waiting for the period)."""
+        with self._lock:
+            self._send_heartbeat()
+
+    def send_raw(self, msg: can.Message) -> None:
+        """Put any frame on the bus (unknown ids, wrong lengths...)."""
+        self._send(msg)
+
+    def raise_error(self, code: int, detail: int = 0) -> None:
+        """Send a BOARD_ERROR frame."""
+        with self._lock:
+            self._error_counter += 1
+            self._send(self.protocol.board_error(code, detail, self._error_counter))

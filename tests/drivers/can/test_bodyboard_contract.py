@@ -1,0 +1,52 @@
+"""The body-board drivers pass the HAL contract suite on the emulated board."""
+
+from __future__ import annotations
+
+import uuid
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+
+from drivers.bodyboard.leds import CanLedParams, CanLeds
+from drivers.bodyboard.touch import CanTouchParams, CanTouchSensors
+from hal_fakes.emulators.bodyboard import BodyBoardEmulator
+from mini_hw.clock import SimulatedClock
+from tests.contract.kit import LedsContract, TouchContract
+from tests.drivers.can.conftest import settle
+
+
+class _OnEmulator:
+    clock: SimulatedClock
+    emu: BodyBoardEmulator
+    channel: str
+
+    @pytest.fixture(autouse=True)
+    def _board(self) -> Iterator[None]:
+        self.channel = f"contract-{uuid.uuid4().hex[:8]}"
+        self.clock = SimulatedClock()
+        self.emu = BodyBoardEmulator(self.channel, clock=self.clock).start()
+        try:
+            yield
+        finally:
+            self.emu.stop()
+
+
+class TestCanTouchContract(_OnEmulator, TouchContract):
+    def make_device(self) -> CanTouchSensors:
+        return CanTouchSensors(CanTouchParams(interface="virtual", channel=self.channel), clock=self.clock)
+
+    def press(self, device: Any, pad: str) -> None:
+        self.emu.touch(device.pads.index(pad))
+
+    def release(self, device: Any, pad: str) -> None:
+        self.emu.release(device.pads.index(pad))
+
+    def wait_for_events(self, device: Any) -> None:
+        settle(device.link, self.emu)
+        self.advance(device, 0.1)
+
+
+class TestCanLedsContract(_OnEmulator, LedsContract):
+    def make_device(self) -> CanLeds:
+        return CanLeds(CanLedParams(interface="virtual", channel=self.channel), clock=self.clock)

@@ -1,0 +1,279 @@
+"""The touch and LED drivers against the emulated board on python-can's virtual bus."""
+
+from __future__ import annotations
+
+import can
+import pytest
+
+from drivers.bodyboard import protocol as p
+from drivers.bodyboard.leds import CanLedParams, CanLeds
+from drivers.bodyboard.link import open_links
+from drivers.bodyboard.touch import CanTouchParams, CanTouchSensors
+from hal_fakes.emulators.bodyboard import BodyBoardEmulator
+from mini_hw.clock import SimulatedClock
+from mini_hw.config import parse_config
+from mini_hw.devices.leds import RGB
+from mini_hw.errors import (
+    DeviceDisconnectedError,
+    DeviceInitError,
+    DeviceOperationError,
+    DeviceTimeoutError,
+    InvalidCommandError,
+)
+from mini_hw.robot import Robot
+from tests.drivers.can.conftest import settle, wait_until
+
+# -- LEDs ------------------------------------------------------------------------------------
+
+
+def test_led_commands_reach_the_board_and_are_acknowledged(leds: CanLeds, emulator: BodyBoardEmulator) -> None:
+    leds.set_heart(RGB(255, 0, 40), 72.5)
+    leds.set_cheek("left", RGB(1, 2, 3))
+    leds.set_cheek("right", RGB(4, 5, 6))
+    leds.set_mouth(6, RGB(0, 255, 0))
+    leds.set_brightness(0.5)
+    board = emulator.leds
+    assert (board.heart, board.heart_bpm) == (RGB(255, 0, 40), 72.5)
+    assert (board.left_cheek, board.right_cheek) == (RGB(1, 2, 3), RGB(4, 5, 6))
+    assert (board.mouth_level, board.mouth_color) == (6, RGB(0, 255, 0))
+    assert board.brightness == pytest.approx(0.5, abs=0.004)
+    assert emulator.stats.acks == 5
+    assert [c.frame_id for c in emulator.commands] == [
+        p.LED_HEART,
+        p.LED_CHEEK,
+        p.LED_CHEEK,
+        p.LED_MOUTH,
+        p.LED_BRIGHTNESS,
+    ]
+
+
+def test_invalid_command_sends_nothing(leds: CanLeds, emulator: BodyBoardEmulator) -> None:
+    with pytest.raises(InvalidCommandError):
+        leds.set_mouth(9)
+    assert emulator.commands == []
+
+
+def test_missing_ack_times_out_with_the_command_named(leds: CanLeds, emulator: BodyBoardEmulator) -> None:
+    emulator.ack_enabled = False
+    with pytest.raises(DeviceTimeoutError, match="did not acknowledge LED_MOUTH") as info:
+        leds.set_mouth(3)
+    assert isinstance(info.value, TimeoutError) and "leds" in str(info.value)
+    assert leds.state().mouth_level == 0, "a failed command must not change the recorded state"
+    emulator.ack_enabled = True
+    leds.set_mouth(3)
+    assert leds.state().mouth_level == 3
+
+
+def test_rejected_command_raises(leds: CanLeds, emulator: BodyBoardEmulator) -> None:
+    link = leds.link
+    assert link is not None
+
+    def out_of_range(seq: int) -> can.Message:  # bypasses the HAL's validation: what the board must refuse
+        return can.Message(arbitration_id=p.LED_MOUTH, data=bytes([9, 0, 0, 0, seq]), is_extended_id=False)
+
+    with pytest.raises(DeviceOperationError, match="rejected the command: out_of_range"):
+        link.command(out_of_range, "leds")
+    assert emulator.stats.rejected == 1
+
+
+def test_fire_and_forget_when_ack_timeout_is_zero(
+    channel: str, clock: SimulatedClock, emulator: BodyBoardEmulator
+) -> None:
+    with CanLeds(CanLedParams(interface="virtual", channel=channel, ack_timeout_s=0.0), clock=clock) as dev:
+        emulator.ack_enabled = False
+        dev.set_mouth(4)
+        wait_until(lambda: emulator.leds.mouth_level == 4, what="the board to apply the command")
+
+
+# -- touch -----------------------------------------------------------------------------------
+
+
+def test_touch_and_release_events_carry_the_board_time(
+    touch: CanTouchSensors, emulator: BodyBoardEmulator, clock: SimulatedClock
+) -> None:
+    clock.advance(1.0)
+    emulator.touch(1)  # belly, at board time 1.000 s
+    clock.advance(0.05)
+    emulator.heartbeat_now()
+    settle(touch.link, emulator)
+    assert touch.state()["belly"] is True
+    clock.advance(0.2)
+    emulator.release(1)
+    clock.advance(0.05)
+    settle(touch.link, emulator)
+    events = touch.poll_events()
+    assert [(e.pad, e.touched) for e in events] == [("belly", True), ("belly", False)]
+    assert events[0].timestamp == pytest.approx(1.0, abs=0.0011)
+    assert events[1].timestamp == pytest.approx(1.25, abs=0.0011)
+
+
+def test_a_glitch_on_the_pad_gives_no_event(
+    touch: CanTouchSensors, emulator: BodyBoardEmulator, clock: SimulatedClock
+) -> None:
+    emulator.touch(0)
+    clock.advance(0.01)
+    emulator.release(0)
+    settle(touch.link, emulator)
+    clock.advance(0.5)
+    emulator.heartbeat_now()
+    settle(touch.link, emulator)
+    assert touch.poll_events() == []
+    assert touch.state()["head"] is False
+
+
+def test_pads_touched_at_open_are_the_initial_state_not_events(
+    channel: str, clock: SimulatedClock, emulator: BodyBoardEmulator
+) -> None:
+    emulator.set_pads(0b0100)
+    with CanTouchSensors(CanTouchParams(interface="virtual", channel=channel), clock=clock) as dev:
+        assert dev.state()["left_arm"] is True
+        assert dev.poll_events() == []
+
+
+def test_too_many_pads_is_a_config_error() -> None:
+    with pytest.raises(ValueError, match="at most 8 pads"):
+        CanTouchParams(pads=tuple(f"p{i}" for i in range(9)))
+
+
+# -- heartbeat and faults --------------------------------------------------------------------
+
+
+def test_missing_heartbeat_marks_both_unhealthy_and_recovery_is_automatic(
+    touch: CanTouchSensors, leds: CanLeds, emulator: BodyBoardEmulator, clock: SimulatedClock
+) -> None:
+    assert touch.health().ok and leds.health().ok
+    emulator.pause_heartbeat()
+    clock.advance(0.4)
+    assert touch.health().ok, "400 ms without a heartbeat is still within the limit"
+    clock.advance(0.2)
+    health = touch.health()
+    assert not health.ok and "no heartbeat" in health.detail
+    assert not leds.health().ok
+    faults = touch.poll_faults()
+    assert len(faults) == 1 and isinstance(faults[0].error, DeviceTimeoutError) and not faults[0].recovered
+    assert "touch" in str(faults[0].error)
+    assert [f.recovered for f in leds.poll_faults()] == [False]
+    emulator.resume_heartbeat()
+    wait_until(lambda: touch.health().ok, what="recovery after the heartbeat returned")
+    assert leds.health().ok
+    assert [f.recovered for f in touch.poll_faults()] == [True]
+    assert [f.recovered for f in leds.poll_faults()] == [True]
+
+
+def test_unknown_and_malformed_frames_are_counted_and_ignored(
+    touch: CanTouchSensors, leds: CanLeds, emulator: BodyBoardEmulator
+) -> None:
+    emulator.send_raw(can.Message(arbitration_id=0x7AB, data=b"\x01\x02", is_extended_id=False))
+    emulator.send_raw(can.Message(arbitration_id=0x1ABCDEF, data=b"", is_extended_id=True))
+    emulator.send_raw(can.Message(arbitration_id=p.HEARTBEAT, data=b"\x00", is_extended_id=False))
+    emulator.send_raw(can.Message(arbitration_id=p.TOUCH_STATUS, data=b"\x01\x02\x03", is_extended_id=False))
+    emulator.send_raw(can.Message(is_error_frame=True))
+    settle(touch.link, emulator)
+    stats = touch.stats
+    assert (stats.unknown_frames, stats.malformed_frames, stats.error_frames) == (2, 2, 1)
+    assert "TOUCH_STATUS" in stats.last_malformed
+    assert touch.health().ok and touch.poll_faults() == []
+    leds.set_mouth(2)
+    assert not any(touch.state().values())
+
+
+def test_board_error_frames_become_faults_of_the_devices_they_concern(
+    touch: CanTouchSensors, leds: CanLeds, emulator: BodyBoardEmulator
+) -> None:
+    emulator.raise_error(p.BoardErrorCode.LED_OVERCURRENT, detail=3)
+    settle(touch.link, emulator)
+    assert touch.poll_faults() == []
+    faults = leds.poll_faults()
+    assert len(faults) == 1 and "led_overcurrent" in str(faults[0].error)
+    emulator.raise_error(p.BoardErrorCode.BROWNOUT)
+    settle(touch.link, emulator)
+    assert len(touch.poll_faults()) == 1 and len(leds.poll_faults()) == 1
+
+
+def test_board_fault_state_in_the_heartbeat_is_unhealthy(touch: CanTouchSensors, emulator: BodyBoardEmulator) -> None:
+    emulator.board_state = p.BoardState.FAULT
+    emulator.heartbeat_now()
+    settle(touch.link, emulator)
+    assert not touch.health().ok and "fault" in touch.poll_faults()[0].error.__str__()
+    emulator.board_state = p.BoardState.OK
+    emulator.heartbeat_now()
+    settle(touch.link, emulator)
+    assert touch.health().ok
+
+
+def test_a_dead_bus_reaches_the_caller(touch: CanTouchSensors, leds: CanLeds) -> None:
+    link = touch.link
+    assert link is not None and link.bus is not None
+    link.bus.shutdown()  # the adapter goes away under the reader thread
+    wait_until(lambda: link.failed, what="the reader thread to fail")
+    with pytest.raises(DeviceDisconnectedError, match="CAN receive failed"):
+        touch.state()
+    with pytest.raises(DeviceDisconnectedError):
+        leds.set_mouth(1)
+    assert not touch.health().ok
+    assert any(isinstance(f.error, DeviceDisconnectedError) for f in leds.poll_faults())
+
+
+# -- opening and sharing ---------------------------------------------------------------------
+
+
+def test_open_without_a_board_says_so(channel: str) -> None:
+    dev = CanTouchSensors(CanTouchParams(interface="virtual", channel=channel, open_timeout_s=0.2))
+    with pytest.raises(DeviceInitError, match="no heartbeat from the body board on virtual:") as info:
+        dev.open()
+    assert "touch" in str(info.value) and not dev.is_open
+    assert open_links() == []
+
+
+def test_unknown_interface_is_an_init_error(channel: str) -> None:
+    dev = CanLeds(CanLedParams(interface="no-such-interface", channel=channel))
+    with pytest.raises(DeviceInitError, match="cannot open CAN interface 'no-such-interface'"):
+        dev.open()
+
+
+def test_both_devices_share_one_link_reference_counted(
+    touch: CanTouchSensors, leds: CanLeds, emulator: BodyBoardEmulator
+) -> None:
+    assert touch.link is leds.link and len(open_links()) == 1
+    touch.close()
+    leds.set_heart(RGB(9, 9, 9))
+    assert emulator.leds.heart == RGB(9, 9, 9)
+    leds.close()
+    assert open_links() == []
+    leds.open()
+    leds.set_heart(RGB(1, 1, 1))
+    assert emulator.leds.heart == RGB(1, 1, 1)
+
+
+def test_conflicting_settings_on_one_channel_are_refused(leds: CanLeds, channel: str, clock: SimulatedClock) -> None:
+    other = CanTouchSensors(CanTouchParams(interface="virtual", channel=channel, heartbeat_timeout_s=2.0), clock=clock)
+    with pytest.raises(DeviceInitError, match="already open with other settings"):
+        other.open()
+    stranger = CanTouchSensors(CanTouchParams(interface="virtual", channel=channel), clock=SimulatedClock())
+    with pytest.raises(DeviceInitError, match="share one clock"):
+        stranger.open()
+
+
+def test_robot_from_config_uses_the_bodyboard_drivers(
+    channel: str, clock: SimulatedClock, emulator: BodyBoardEmulator
+) -> None:
+    cfg = parse_config(
+        {
+            "touch": {
+                "driver": "bodyboard",
+                "interface": "virtual",
+                "channel": channel,
+                "pads": ["head", "belly"],
+                "debounce_s": 0.02,
+            },
+            "leds": {"driver": "bodyboard", "interface": "virtual", "channel": channel},
+        }
+    )
+    robot = Robot.from_config(cfg, clock=clock)
+    assert isinstance(robot.touch, CanTouchSensors) and isinstance(robot.leds, CanLeds)
+    with robot:
+        robot.leds.set_cheeks(RGB(200, 0, 0))
+        assert emulator.leds.left_cheek == RGB(200, 0, 0) == emulator.leds.right_cheek
+        assert robot.touch.pads == ("head", "belly")
+        assert robot.health()["touch"].ok
+    assert open_links() == []
