@@ -23,7 +23,11 @@ ENTRY_POINT_GROUP = "mini_hw.drivers"
 BUILTIN_DRIVERS: dict[str, dict[str, str]] = {
     "camera": {"fake": "hal_fakes.camera:FakeCamera"},
     "touch": {"fake": "hal_fakes.touch:FakeTouchSensors", "bodyboard": "drivers.bodyboard.touch:CanTouchSensors"},
-    "voice": {"fake": "hal_fakes.voice:FakeVoiceActivity"},
+    "voice": {
+        "fake": "hal_fakes.voice:FakeVoiceActivity",
+        "webrtcvad": "drivers.audio.microphone:WebRtcVoiceActivity",
+        "silero": "drivers.audio.microphone:SileroVoiceActivity",
+    },
     "leds": {"fake": "hal_fakes.leds:FakeLeds", "bodyboard": "drivers.bodyboard.leds:CanLeds"},
     "eyes": {"fake": "hal_fakes.eyes:FakeEyes"},
     "servos": {"fake": "hal_fakes.servos:FakeServos"},

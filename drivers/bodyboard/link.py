@@ -176,6 +176,8 @@ class BodyBoardLink:
         self.board_clock = BoardClockMapper()
         self.firmware: tuple[int, int] | None = None
         self.board_state = BoardState.OK
+        self.last_heartbeat_counter: int | None = None
+        """The counter of the last heartbeat processed (tests use it to know the reader caught up)."""
         self._bus_factory = bus_factory or can.Bus
         self._bus: can.BusABC | None = None
         self._worker: BackgroundWorker | None = None
@@ -347,6 +349,7 @@ class BodyBoardLink:
 
     def _on_heartbeat(self, hb: Heartbeat, now: float) -> None:
         self.stats.heartbeats += 1
+        self.last_heartbeat_counter = hb.counter
         self.board_clock.to_host(hb.uptime_ms, now)
         self.firmware = hb.firmware
         self._last_heartbeat = now
@@ -438,6 +441,10 @@ class BodyBoardLink:
             raise DeviceOperationError(device, f"CAN send failed on {self.where}: {exc}") from exc
         with self._lock:
             self.stats.commands_sent += 1
+
+    def request_status(self, device: str) -> None:
+        """Ask the board for a heartbeat and a touch status now."""
+        self._send(self.protocol.status_request(self._next_seq()), device)
 
     def command(self, build: Callable[[int], can.Message], device: str) -> None:
         """Send the LED command ``build(seq)`` and wait for the board's acknowledgement.

@@ -18,7 +18,7 @@ from drivers.bodyboard.protocol import MAX_PADS
 from mini_hw.clock import Clock
 from mini_hw.device import DeviceHealth
 from mini_hw.devices.touch import TouchEvent, TouchParams, TouchSensors
-from mini_hw.errors import DeviceClosedError, HalError
+from mini_hw.errors import DeviceClosedError, DeviceInitError, HalError
 from mini_hw.events import EventQueue, FaultEvent
 
 CONFIRM_GRACE_S = 0.02
@@ -54,13 +54,27 @@ class CanTouchSensors(TouchSensors):
         self._debouncer = PadDebouncer(self.params.pads, self.params.debounce_s)
         self._events: EventQueue[TouchEvent] = EventQueue()
         self._initialised = False
+        self._first_status = threading.Event()
 
     # -- lifecycle ---------------------------------------------------------------------------
     def _open(self) -> None:
         self._debouncer = PadDebouncer(self.params.pads, self.params.debounce_s)
         self._events = EventQueue()
         self._initialised = False
-        self._link = acquire_link(self.params, self.clock, self.name, self)
+        self._first_status.clear()
+        link = acquire_link(self.params, self.clock, self.name, self)
+        self._link = link
+        if not self._initialised:
+            # The board answers the link's status request (or its 50 ms period) with the pads'
+            # state; wait for it so that state() is right from the first call.
+            link.request_status(self.name)
+            if not self._first_status.wait(self.params.open_timeout_s):
+                self._link = None
+                release_link(link, self)
+                raise DeviceInitError(
+                    self.name, f"no touch status from the body board on {link.where} "
+                    f"within {self.params.open_timeout_s:g} s (it sends heartbeats: is the touch controller up?)"
+                )
 
     def _close(self) -> None:
         link, self._link = self._link, None
@@ -81,6 +95,7 @@ class CanTouchSensors(TouchSensors):
                 # The first status after open is the state the pads are in, not a change.
                 self._debouncer.reset(mask)
                 self._initialised = True
+                self._first_status.set()
                 return
             for event in self._debouncer.update(mask, t):
                 self._events.put(event)

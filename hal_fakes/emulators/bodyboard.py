@@ -256,10 +256,15 @@ class BodyBoardEmulator:
                 self._send_heartbeat()
                 self._next_hb = self.clock.now() + self.heartbeat_period_s
 
-    def heartbeat_now(self) -> None:
-        """Send one heartbeat immediately (tests use it to move on without waiting for the period)."""
+    def heartbeat_now(self) -> int:
+        """Send one heartbeat immediately; returns its counter (0-255).
+
+        Frames reach a receiver in order, so once a driver has processed this heartbeat it has
+        processed everything the board sent before it: tests use this to synchronise.
+        """
         with self._lock:
             self._send_heartbeat()
+            return self._hb_counter % 256
 
     def send_raw(self, msg: can.Message) -> None:
         """Put any frame on the bus (unknown ids, wrong lengths...)."""

@@ -27,9 +27,19 @@ def wait_until(predicate: Callable[[], bool], timeout: float = 3.0, what: str = 
 
 
 def settle(link: BodyBoardLink | None, emu: BodyBoardEmulator) -> None:
-    """Wait until the driver's reader has processed every frame the emulator sent."""
+    """Wait until the driver's reader has processed every frame the emulator sent so far.
+
+    The emulator sends a heartbeat now; frames arrive in order, so when the reader has seen that
+    heartbeat's counter it has seen everything before it.
+    """
     assert link is not None
-    wait_until(lambda: link.stats.frames >= emu.stats.sent, what="the reader to drain the bus")
+    counter = emu.heartbeat_now()
+
+    def caught_up() -> bool:
+        last = link.last_heartbeat_counter
+        return last is not None and (last - counter) % 256 < 128  # that heartbeat or a later one
+
+    wait_until(caught_up, what="the reader to drain the bus")
 
 
 @pytest.fixture

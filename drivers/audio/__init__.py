@@ -1,0 +1,1 @@
+"""Microphone capture and voice activity detection (webrtcvad, silero-vad ONNX)."""
