@@ -32,7 +32,7 @@ BUILTIN_DRIVERS: dict[str, dict[str, str]] = {
     "eyes": {"fake": "hal_fakes.eyes:FakeEyes"},
     "servos": {"fake": "hal_fakes.servos:FakeServos"},
     "tablet": {"fake": "hal_fakes.tablet:FakeTablet"},
-    "speaker": {"fake": "hal_fakes.speaker:FakeSpeaker"},
+    "speaker": {"fake": "hal_fakes.speaker:FakeSpeaker", "espeak": "drivers.speaker.espeak:EspeakSpeaker"},
 }
 """Driver name -> ``module:Class`` for each device kind. Later drivers add their lines here."""
 

@@ -43,6 +43,7 @@ class Robot:
             if not isinstance(device, DEVICE_KINDS[kind]):
                 raise TypeError(f"{kind}: {type(device).__name__} does not implement {DEVICE_KINDS[kind].__name__}")
             setattr(self, kind, device)
+        self.speaker.attach_mouth(self.leds)  # the mouth LEDs follow the loudness of speech
         self.devices: dict[str, Device] = dict(devices)
         self.clock = clock
         self.config = config

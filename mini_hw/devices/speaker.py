@@ -5,6 +5,7 @@ from __future__ import annotations
 import abc
 
 from mini_hw.device import Device
+from mini_hw.devices.leds import Leds
 from mini_hw.errors import InvalidCommandError
 
 
@@ -12,6 +13,19 @@ class Speaker(Device):
     """Says texts and plays sounds. A new request interrupts whatever is playing."""
 
     kind = "speaker"
+
+    _mouth_leds: Leds | None = None
+
+    def attach_mouth(self, leds: Leds | None) -> None:
+        """Give the speaker the LEDs whose mouth shows the loudness of what it says (the paper's
+        vu-meter mouth); ``None`` detaches. Drivers that cannot follow loudness ignore it.
+        :class:`~mini_hw.robot.Robot` attaches its LEDs when it is built."""
+        self._mouth_leds = leds
+
+    @property
+    def mouth(self) -> Leds | None:
+        """The LEDs attached with :meth:`attach_mouth`, if any."""
+        return self._mouth_leds
 
     def say(self, text: str, language: str | None = None) -> None:
         """Speak ``text`` (language code such as ``"es"`` or ``"en"``; None: the configured one)."""

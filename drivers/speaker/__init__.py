@@ -1,0 +1,1 @@
+"""The speaker: espeak-ng text to speech and sound files through the system player."""

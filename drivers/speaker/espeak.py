@@ -1,0 +1,443 @@
+"""Speaker driver ``"espeak"``: espeak-ng speech and sound files through the system's player.
+
+``say(text)`` synthesises a WAV with ``espeak-ng -w`` (voice chosen per language from the config)
+and plays it with the configured player (``aplay``, ``paplay`` or sox's ``play``; the first found
+when none is configured). Everything runs in a :class:`~mini_hw.worker.BackgroundWorker`: ``say``
+and ``play`` return at once, ``is_busy`` tells whether something is still being synthesised or
+played, ``stop`` kills the processes. A new request interrupts the current one.
+
+While it plays a WAV, the worker sets the attached mouth LEDs (see
+:meth:`~mini_hw.devices.speaker.Speaker.attach_mouth`) to the loudness of the audio at that moment:
+the envelope is computed from the file before playback (RMS per frame, mapped onto the 8 mouth
+LEDs over ``mouth_range_db`` below the file's loudest frame), and followed on the robot clock.
+
+``open()`` fails with a :class:`~mini_hw.errors.DeviceInitError` that says what is missing when
+espeak-ng, a configured voice, the player or the audio device is not there; it never falls back to
+something silent.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import subprocess
+import tempfile
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from drivers.audio.wav import WavError, read_wav, write_wav
+from mini_hw.clock import Clock
+from mini_hw.device import DeviceHealth
+from mini_hw.devices.leds import MOUTH_LEDS
+from mini_hw.devices.speaker import Speaker
+from mini_hw.errors import DeviceInitError, DeviceOperationError, HalError, InvalidCommandError
+from mini_hw.worker import BackgroundWorker
+
+DEFAULT_PLAYERS: tuple[tuple[str, ...], ...] = (
+    ("paplay", "{file}"),
+    ("aplay", "-q", "{file}"),
+    ("play", "-q", "{file}"),
+)
+"""Tried in this order when ``player`` is not configured."""
+
+
+@dataclass(frozen=True)
+class EspeakParams:
+    language: str = "es"
+    """Language of ``say()`` when the caller gives none."""
+    voices: dict[str, str] = field(default_factory=lambda: {"es": "es", "en": "en-us"})
+    """espeak-ng voice for each language code (``espeak-ng --voices`` lists them)."""
+    speed_wpm: int = 150
+    pitch: int = 50
+    """0-99."""
+    amplitude: int = 100
+    """0-200."""
+    espeak: str = "espeak-ng"
+    """The espeak-ng executable (name on PATH or a path)."""
+    player: list[str] | None = None
+    """Player command; ``{file}`` is replaced by the WAV path (appended if absent).
+    None: the first of paplay, aplay, sox ``play`` found on PATH."""
+    check_device: bool = True
+    """At open, play 50 ms of silence through the player, so a missing audio device is reported then."""
+    sounds: dict[str, str] = field(default_factory=dict)
+    """Named sounds for ``play(name)``: name -> file (relative paths are under ``sounds_dir``)."""
+    sounds_dir: str = "."
+    mouth: bool = True
+    """Drive the attached mouth LEDs with the loudness of the audio."""
+    mouth_fps: float = 25.0
+    mouth_range_db: float = 30.0
+    """Loudness range mapped onto the 8 mouth LEDs, below the loudest frame."""
+    synth_timeout_s: float = 20.0
+
+    def __post_init__(self) -> None:
+        if not self.voices:
+            raise ValueError("voices must map at least one language to an espeak-ng voice")
+        if self.language not in self.voices:
+            raise ValueError(f"language {self.language!r} has no voice (voices: {', '.join(self.voices)})")
+        if not 80 <= self.speed_wpm <= 450:
+            raise ValueError(f"speed_wpm must be in 80-450, got {self.speed_wpm}")
+        if not 0 <= self.pitch <= 99:
+            raise ValueError(f"pitch must be in 0-99, got {self.pitch}")
+        if not 0 <= self.amplitude <= 200:
+            raise ValueError(f"amplitude must be in 0-200, got {self.amplitude}")
+        if self.player is not None and not self.player:
+            raise ValueError("player must be a non-empty command list (or absent)")
+        if not 1 <= self.mouth_fps <= 100:
+            raise ValueError(f"mouth_fps must be in 1-100, got {self.mouth_fps}")
+        if not self.mouth_range_db > 0:
+            raise ValueError(f"mouth_range_db must be > 0, got {self.mouth_range_db}")
+
+
+def mouth_track(samples: npt.NDArray[np.int16], rate: int, fps: float, range_db: float) -> list[int]:
+    """Mouth level (0-8) for each 1/fps of audio: RMS loudness, relative to the loudest frame."""
+    hop = max(1, int(rate / fps))
+    n = len(samples) // hop
+    if n == 0:
+        return []
+    x = samples[: n * hop].astype(np.float64).reshape(n, hop)
+    db = 10 * np.log10((x**2).mean(axis=1) + 1e-9)
+    top = float(db.max())
+    if top < 10 * np.log10(1e-9) + 1:  # digital silence
+        return [0] * n
+    levels = np.clip((db - (top - range_db)) / range_db, 0.0, 1.0) * MOUTH_LEDS
+    return [int(v) for v in np.round(levels)]
+
+
+@dataclass
+class _Job:
+    gen: int
+    kind: str
+    what: str
+    wav: Path | None = None
+    language: str = ""
+    proc: subprocess.Popen[bytes] | None = None
+    stage: str = "synth"
+    started: float = 0.0
+    track: list[int] = field(default_factory=list)
+
+
+class EspeakSpeaker(Speaker):
+    """Driver ``"espeak"`` for the speaker slot (see the module docstring)."""
+
+    Params = EspeakParams
+
+    def __init__(self, params: Any = None, *, clock: Clock | None = None, name: str | None = None):
+        super().__init__(params, clock=clock, name=name)
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._gen = 0
+        self._wanted: _Job | None = None
+        self._job: _Job | None = None
+        self._busy = False
+        self._worker: BackgroundWorker | None = None
+        self._tmp: tempfile.TemporaryDirectory[str] | None = None
+        self._mouth_level = 0
+        self._mouth_failed = False
+        self.last_track: list[int] = []
+        """The mouth levels computed for the last WAV played (one per 1/mouth_fps)."""
+        self.history: list[tuple[float, str, str]] = []
+        """(clock time, "say"|"play", text or file) of every request that started playing."""
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def _open(self) -> None:
+        p = self.params
+        espeak = shutil.which(p.espeak)
+        if espeak is None:
+            raise DeviceInitError(
+                self.name, f"{p.espeak!r} not found: install espeak-ng (Debian: apt install espeak-ng)"
+            )
+        self._espeak = espeak
+        self._player = self._find_player()
+        self._tmp = tempfile.TemporaryDirectory(prefix="mini-speaker-")
+        try:
+            for language, voice in p.voices.items():
+                self._check_voice(language, voice)
+            if p.check_device:
+                self._check_device()
+        except BaseException:
+            self._tmp.cleanup()
+            self._tmp = None
+            raise
+        self._gen, self._wanted, self._job, self._busy = 0, None, None, False
+        self._mouth_failed = False
+        self._worker = BackgroundWorker(self.name, self._step, on_error=self._on_worker_error)
+        self._worker.start()
+
+    def _find_player(self) -> list[str]:
+        candidates = [tuple(self.params.player)] if self.params.player else list(DEFAULT_PLAYERS)
+        for argv in candidates:
+            if shutil.which(argv[0]):
+                cmd = list(argv)
+                if not any("{file}" in a for a in cmd):
+                    cmd.append("{file}")
+                return cmd
+        if self.params.player:
+            raise DeviceInitError(self.name, f"audio player {self.params.player[0]!r} not found on PATH")
+        raise DeviceInitError(
+            self.name, "no audio player found (paplay, aplay or play): install alsa-utils, pulseaudio-utils or sox"
+        )
+
+    def _check_voice(self, language: str, voice: str) -> None:
+        assert self._tmp is not None
+        out = Path(self._tmp.name) / "voice-check.wav"
+        result = subprocess.run(
+            [self._espeak, "-v", voice, "-w", str(out), "--", "a"], capture_output=True, timeout=10, check=False
+        )
+        if result.returncode != 0:
+            detail = result.stderr.decode(errors="replace").strip().splitlines()
+            raise DeviceInitError(
+                self.name,
+                f"espeak-ng has no voice {voice!r} for language {language!r}"
+                f" ({detail[-1] if detail else f'exit {result.returncode}'}); see espeak-ng --voices",
+            )
+
+    def _check_device(self) -> None:
+        assert self._tmp is not None
+        silence = Path(self._tmp.name) / "device-check.wav"
+        write_wav(silence, np.zeros(800, dtype=np.int16), 16000)
+        cmd = self._command(silence)
+        try:
+            result = subprocess.run(cmd, capture_output=True, timeout=5, check=False)
+        except subprocess.TimeoutExpired:
+            raise DeviceInitError(self.name, f"the audio player {cmd[0]!r} hung on 50 ms of silence") from None
+        except OSError as exc:
+            raise DeviceInitError(self.name, f"cannot run the audio player {cmd[0]!r}: {exc}") from exc
+        if result.returncode != 0:
+            lines = (result.stderr or result.stdout).decode(errors="replace").strip().splitlines()
+            raise DeviceInitError(
+                self.name,
+                f"no usable audio output device: {cmd[0]} exited with {result.returncode}"
+                f" ({lines[-1] if lines else 'no message'})",
+            )
+
+    def _close(self) -> None:
+        with self._lock:
+            self._gen += 1
+            self._wanted = None
+            self._busy = False
+        worker, self._worker = self._worker, None
+        self._wake.set()
+        if worker is not None:
+            worker.stop()
+        job, self._job = self._job, None
+        if job is not None:
+            self._kill(job)
+        self._set_mouth(0)
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None
+
+    # -- requests (caller's thread) ----------------------------------------------------------
+    def _require_worker(self) -> None:
+        worker = self._worker
+        if worker is not None:
+            worker.raise_if_failed()
+
+    def _submit(self, kind: str, what: str, wav: Path | None = None, language: str = "") -> None:
+        self._require_worker()
+        with self._lock:
+            self._gen += 1
+            self._wanted = _Job(self._gen, kind, what, wav, language)
+            self._busy = True
+        self._wake.set()
+
+    def _say(self, text: str, language: str | None) -> None:
+        lang = language or self.params.language
+        if lang not in self.params.voices:
+            raise InvalidCommandError(
+                self.name, f"no voice for language {lang!r} (configured: {', '.join(self.params.voices)})"
+            )
+        self._submit("say", text, language=lang)
+
+    def resolve_sound(self, sound: str) -> Path:
+        """The file of a named sound or a path; raises :class:`InvalidCommandError` if none exists."""
+        name = self.params.sounds.get(sound, sound)
+        path = Path(name)
+        if not path.is_absolute():
+            path = Path(self.params.sounds_dir) / path
+        if not path.is_file():
+            known = ", ".join(sorted(self.params.sounds)) or "none configured"
+            raise InvalidCommandError(
+                self.name, f"unknown sound {sound!r}: no file {str(path)!r} (named sounds: {known})"
+            )
+        return path
+
+    def _play(self, sound: str) -> None:
+        self._submit("play", sound, self.resolve_sound(sound))
+
+    def _is_busy(self) -> bool:
+        self._require_worker()
+        with self._lock:
+            return self._busy
+
+    def _stop(self) -> None:
+        self._require_worker()
+        with self._lock:
+            self._gen += 1
+            self._wanted = None
+            self._busy = False
+            job = self._job
+        if job is not None:
+            self._kill(job)
+        self._wake.set()
+
+    # -- the worker --------------------------------------------------------------------------
+    def _step(self) -> None:
+        with self._lock:
+            wanted, self._wanted = self._wanted, None
+            gen = self._gen
+        job = self._job
+        if wanted is not None or (job is not None and job.gen != gen):
+            if job is not None:
+                self._kill(job)
+                self._job = job = None
+                self._set_mouth(0)
+            if wanted is not None and wanted.gen == gen:
+                self._job = job = self._start(wanted)
+        if job is not None:
+            self._advance(job)
+        busy = self._job is not None
+        self._wake.wait(1.0 / self.params.mouth_fps if busy else 0.05)
+        self._wake.clear()
+
+    def _start(self, job: _Job) -> _Job | None:
+        assert self._tmp is not None
+        if job.kind == "say":
+            job.wav = Path(self._tmp.name) / f"say-{job.gen}.wav"
+            lang_voice = self.params.voices[job.language or self.params.language]
+            cmd = [
+                self._espeak,
+                "-v",
+                lang_voice,
+                "-s",
+                str(self.params.speed_wpm),
+                "-p",
+                str(self.params.pitch),
+                "-a",
+                str(self.params.amplitude),
+                "-w",
+                str(job.wav),
+                "--",
+                job.what,
+            ]
+            job.proc = self._spawn(cmd, job)
+            job.stage = "synth"
+            job.started = self.clock.now()
+        else:
+            self._begin_playback(job)
+        return job if job.proc is not None else None
+
+    def _spawn(self, cmd: list[str], job: _Job) -> subprocess.Popen[bytes] | None:
+        try:
+            return subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        except OSError as exc:
+            self._fail(job, f"cannot run {cmd[0]!r}: {exc}")
+            return None
+
+    def _begin_playback(self, job: _Job) -> None:
+        assert job.wav is not None
+        job.track = []
+        if self.params.mouth and self.mouth is not None:
+            try:
+                samples, rate = read_wav(job.wav)
+                job.track = mouth_track(samples, rate, self.params.mouth_fps, self.params.mouth_range_db)
+            except WavError:
+                job.track = []  # not a WAV (an .ogg sound...): it plays, the mouth stays still
+        self.last_track = job.track
+        job.stage = "play"
+        job.proc = self._spawn(self._command(job.wav), job)
+        job.started = self.clock.now()
+        if job.proc is not None:
+            self.history.append((job.started, job.kind, job.what))
+
+    def _advance(self, job: _Job) -> None:
+        proc = job.proc
+        assert proc is not None
+        rc = proc.poll()
+        if rc is None:
+            if job.stage == "synth" and self.clock.now() - job.started > self.params.synth_timeout_s:
+                self._kill(job)
+                self._fail(job, f"espeak-ng took more than {self.params.synth_timeout_s:g} s")
+                self._finish(job)
+            elif job.stage == "play" and job.track:
+                i = int((self.clock.now() - job.started) * self.params.mouth_fps)
+                self._set_mouth(job.track[i] if 0 <= i < len(job.track) else 0)
+            return
+        stderr = proc.stderr.read().decode(errors="replace").strip() if proc.stderr else ""
+        if proc.stderr:
+            proc.stderr.close()
+        if rc != 0:
+            what = "espeak-ng" if job.stage == "synth" else "the audio player"
+            self._fail(job, f"{what} exited with {rc}" + (f": {stderr.splitlines()[-1]}" if stderr else ""))
+            self._finish(job)
+        elif job.stage == "synth":
+            self._begin_playback(job)
+            if job.proc is None:
+                self._finish(job)
+        else:
+            self._finish(job)
+
+    def _finish(self, job: _Job) -> None:
+        self._set_mouth(0)
+        if self._job is job:
+            self._job = None
+        with self._lock:
+            if job.gen == self._gen and self._wanted is None:
+                self._busy = False
+        if job.wav is not None and job.kind == "say":
+            with contextlib.suppress(OSError):
+                os.unlink(job.wav)
+
+    def _fail(self, job: _Job, message: str) -> None:
+        self._report_fault(DeviceOperationError(self.name, f"{job.kind}({job.what[:40]!r}): {message}"))
+
+    def _kill(self, job: _Job) -> None:
+        proc = job.proc
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                proc.wait(1.0)
+        if proc is not None and proc.stderr:
+            proc.stderr.close()
+
+    def _command(self, wav: Path) -> list[str]:
+        return [a.replace("{file}", str(wav)) for a in self._player]
+
+    def _set_mouth(self, level: int) -> None:
+        """Show ``level`` on the attached mouth (only changes are sent: the bus is not flooded)."""
+        leds = self.mouth
+        if leds is None or not self.params.mouth or level == self._mouth_level:
+            return
+        try:
+            if leds.is_open:
+                leds.set_mouth(level)
+            self._mouth_level = level
+        except HalError as exc:
+            if not self._mouth_failed:  # one fault per failure run, not 25 a second
+                self._mouth_failed = True
+                self._report_fault(DeviceOperationError(self.name, f"cannot move the mouth: {exc}"))
+        else:
+            self._mouth_failed = False
+
+    def _on_worker_error(self, exc: BaseException) -> None:
+        error = exc if isinstance(exc, HalError) else DeviceOperationError(self.name, f"speaker thread failed: {exc!r}")
+        self._report_fault(error)
+
+    def health(self) -> DeviceHealth:
+        if not self.is_open:
+            return DeviceHealth(False, "closed")
+        worker = self._worker
+        if worker is not None and worker.error is not None:
+            return DeviceHealth(False, f"speaker thread failed: {worker.error}")
+        return DeviceHealth(True)
+
+    @property
+    def player_command(self) -> list[str]:
+        """The player command in use (``{file}`` not yet replaced)."""
+        return list(self._player)
