@@ -21,7 +21,7 @@ from mini_hw.devices.touch import TouchEvent, TouchParams, TouchSensors
 from mini_hw.errors import DeviceClosedError, DeviceInitError, HalError
 from mini_hw.events import EventQueue, FaultEvent
 
-CONFIRM_GRACE_S = 0.02
+CONFIRM_GRACE_S = 0.01
 """When no new frame arrives, a pending change is confirmed by the clock only this long after its
 debounce time, so that a contradicting frame still in flight on the bus wins."""
 
