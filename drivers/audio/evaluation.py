@@ -103,7 +103,7 @@ def mix(
         lo, hi = offset // hop, (offset + len(u)) // hop
         idx = np.flatnonzero(truth[lo:hi])
         if len(idx):
-            segments.append(Segment((lo + idx[0]) * GRID_S, (lo + idx[-1] + 1) * GRID_S))
+            segments.append(Segment(float((lo + idx[0]) * GRID_S), float((lo + idx[-1] + 1) * GRID_S)))
         offset += len(u) + int(gap_s * SAMPLE_RATE)
     audio = clean
     if snr_db is not None:

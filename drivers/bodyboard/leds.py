@@ -37,6 +37,8 @@ class CanLeds(Leds):
         super().__init__(params, clock=clock, name=name)
         self._link: BodyBoardLink | None = None
         self._send_lock = threading.Lock()
+        self.restores = 0
+        """How many times the LED state was sent again after the board rebooted."""
 
     def _open(self) -> None:
         self._link = acquire_link(self.params, self.clock, self.name, self)
@@ -59,6 +61,25 @@ class CanLeds(Leds):
 
     def on_tick(self, now: float) -> None:
         """Nothing timed on the LED side."""
+
+    def on_board_restart(self, now: float) -> None:
+        """The board rebooted and shows nothing: send it the last state again (from the reader
+        thread, so without waiting for acknowledgements)."""
+        link = self._link
+        if link is None:
+            return
+        state = self.state()
+        proto = link.protocol
+        try:
+            link.send_nowait(lambda seq: proto.brightness(state.brightness, seq), self.name)
+            link.send_nowait(lambda seq: proto.heart(state.heart, state.heart_bpm, seq), self.name)
+            link.send_nowait(lambda seq: proto.cheek("left", state.left_cheek, seq), self.name)
+            link.send_nowait(lambda seq: proto.cheek("right", state.right_cheek, seq), self.name)
+            link.send_nowait(lambda seq: proto.mouth(state.mouth_level, state.mouth_color, seq), self.name)
+        except HalError as exc:
+            self._faults.put(FaultEvent(self.name, now, exc))
+            return
+        self.restores += 1
 
     def on_fault(self, error: HalError | None, t: float, recovered: bool) -> None:
         self._faults.put(FaultEvent(self.name, t, error, recovered))

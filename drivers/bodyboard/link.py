@@ -51,6 +51,9 @@ from mini_hw.errors import (
 )
 from mini_hw.worker import BackgroundWorker
 
+REBOOT_JUMP_MS = 1000
+"""A board clock going back by more than this (and not wrapping) means the board rebooted."""
+
 RECV_POLL_S = 0.01
 """Longest the reader blocks in ``bus.recv``: the granularity of heartbeat checks and of stop()."""
 
@@ -105,6 +108,7 @@ class LinkStats:
     acks: int = 0
     unmatched_acks: int = 0
     board_errors: int = 0
+    board_restarts: int = 0
     commands_sent: int = 0
     last_malformed: str = ""
 
@@ -121,6 +125,8 @@ class LinkListener(Protocol):
 
     def on_tick(self, now: float) -> None: ...
 
+    def on_board_restart(self, now: float) -> None: ...
+
     def on_fault(self, error: HalError | None, t: float, recovered: bool) -> None: ...
 
 
@@ -131,7 +137,8 @@ class BoardClockMapper:
     is the clock offset plus the frame's transport delay, so the smallest recent sample is the best
     estimate of the offset (the frame that travelled fastest). Mapped times are never later than
     the reception time. The 32-bit millisecond counter is unwrapped; a jump backwards of more than
-    a minute means the board rebooted and the history is dropped.
+    a second (frames stamped at sampling time may be sent a little out of order, never that much)
+    means the board rebooted and the history is dropped.
     """
 
     def __init__(self, window: int = 64) -> None:
@@ -149,7 +156,7 @@ class BoardClockMapper:
             back = self._last_raw - board_ms
             if back > BOARD_TIME_WRAP_MS // 2:
                 self._wraps += 1
-            elif back > 60_000:
+            elif back > REBOOT_JUMP_MS:
                 self.reset()
         self._last_raw = board_ms
         board_s = (board_ms + self._wraps * BOARD_TIME_WRAP_MS) / 1000.0
@@ -186,8 +193,10 @@ class BodyBoardLink:
         self._lock = threading.RLock()
         self._acks = threading.Condition(self._lock)
         self._pending: dict[int, tuple[int, LedAck | None]] = {}
+        self._fire_and_forget: set[int] = set()
         self._seq = 0
         self._last_heartbeat: float | None = None
+        self._last_uptime: int | None = None
         self._first_heartbeat = threading.Event()
         self._healthy = False
         self._health_detail = "no heartbeat yet"
@@ -241,6 +250,7 @@ class BodyBoardLink:
         self.board_clock.reset()
         self._first_heartbeat.clear()
         self._last_heartbeat = None
+        self._last_uptime = None
         self._healthy = False
         self._health_detail = "no heartbeat yet"
         self._worker = BackgroundWorker(
@@ -350,7 +360,16 @@ class BodyBoardLink:
     def _on_heartbeat(self, hb: Heartbeat, now: float) -> None:
         self.stats.heartbeats += 1
         self.last_heartbeat_counter = hb.counter
+        restarted = self._last_uptime is not None and hb.uptime_ms < self._last_uptime
+        self._last_uptime = hb.uptime_ms
         self.board_clock.to_host(hb.uptime_ms, now)
+        if restarted:
+            self.board_clock.reset()
+            self.board_clock.to_host(hb.uptime_ms, now)
+            # The board rebooted (brown-out, watchdog): it lost the LED state; the devices restore it.
+            self.stats.board_restarts += 1
+            for listener in self._listeners:
+                listener.on_board_restart(now)
         self.firmware = hb.firmware
         self._last_heartbeat = now
         self.board_state = BoardState(hb.state)
@@ -369,6 +388,9 @@ class BodyBoardLink:
 
     def _on_ack(self, ack: LedAck) -> None:
         self.stats.acks += 1
+        if ack.seq in self._fire_and_forget:
+            self._fire_and_forget.discard(ack.seq)
+            return
         entry = self._pending.get(ack.seq)
         if entry is None or entry[0] != ack.acked_id:
             self.stats.unmatched_acks += 1
@@ -441,6 +463,14 @@ class BodyBoardLink:
             raise DeviceOperationError(device, f"CAN send failed on {self.where}: {exc}") from exc
         with self._lock:
             self.stats.commands_sent += 1
+
+    def send_nowait(self, build: Callable[[int], can.Message], device: str) -> None:
+        """Send an LED command without waiting for its acknowledgement (safe from the reader
+        thread, which must never wait for an ack it would itself have to read)."""
+        seq = self._next_seq()
+        with self._lock:
+            self._fire_and_forget.add(seq)
+        self._send(build(seq), device)
 
     def request_status(self, device: str) -> None:
         """Ask the board for a heartbeat and a touch status now."""

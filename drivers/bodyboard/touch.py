@@ -72,8 +72,9 @@ class CanTouchSensors(TouchSensors):
                 self._link = None
                 release_link(link, self)
                 raise DeviceInitError(
-                    self.name, f"no touch status from the body board on {link.where} "
-                    f"within {self.params.open_timeout_s:g} s (it sends heartbeats: is the touch controller up?)"
+                    self.name,
+                    f"no touch status from the body board on {link.where} "
+                    f"within {self.params.open_timeout_s:g} s (it sends heartbeats: is the touch controller up?)",
                 )
 
     def _close(self) -> None:
@@ -104,6 +105,9 @@ class CanTouchSensors(TouchSensors):
         with self._lock:
             for event in self._debouncer.tick(now - CONFIRM_GRACE_S):
                 self._events.put(event)
+
+    def on_board_restart(self, now: float) -> None:
+        """Nothing to restore: the board reports the pads' state itself."""
 
     def on_fault(self, error: HalError | None, t: float, recovered: bool) -> None:
         self._faults.put(FaultEvent(self.name, t, error, recovered))

@@ -24,6 +24,7 @@ import shutil
 import subprocess
 import tempfile
 import threading
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -141,8 +142,8 @@ class EspeakSpeaker(Speaker):
         self._mouth_failed = False
         self.last_track: list[int] = []
         """The mouth levels computed for the last WAV played (one per 1/mouth_fps)."""
-        self.history: list[tuple[float, str, str]] = []
-        """(clock time, "say"|"play", text or file) of every request that started playing."""
+        self.history: deque[tuple[float, str, str]] = deque(maxlen=1000)
+        """(clock time, "say"|"play", text or file) of the last 1000 requests that started playing."""
 
     # -- lifecycle ---------------------------------------------------------------------------
     def _open(self) -> None:

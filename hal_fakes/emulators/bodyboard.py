@@ -266,6 +266,15 @@ class BodyBoardEmulator:
             self._send_heartbeat()
             return self._hb_counter % 256
 
+    def restart(self) -> None:
+        """Reboot the board: its clock starts again from 0 and every LED is off (the host must
+        restore them); pads are untouched."""
+        with self._lock:
+            self._t0 = self.clock.now()
+            self.leds = LedState()
+            self._send_heartbeat()
+            self._next_hb = self.clock.now() + self.heartbeat_period_s
+
     def send_raw(self, msg: can.Message) -> None:
         """Put any frame on the bus (unknown ids, wrong lengths...)."""
         self._send(msg)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -94,6 +95,9 @@ def test_clock_mapper_forgets_history_when_the_board_reboots() -> None:
     m = BoardClockMapper()
     m.to_host(500_000, 10.0)
     assert m.to_host(100, 20.0) == 20.0
+    m.to_host(3_000, 22.9)
+    assert m.to_host(50, 23.0) == 23.0, "a reboot seconds after the last one is a reboot too"
+    assert m.to_host(40, 23.01) == pytest.approx(22.99), "a few ms out of order is not"
 
 
 @settings(max_examples=60)

@@ -201,6 +201,47 @@ def test_board_fault_state_in_the_heartbeat_is_unhealthy(touch: CanTouchSensors,
     assert touch.health().ok
 
 
+def test_led_state_is_restored_after_the_board_reboots(
+    leds: CanLeds, emulator: BodyBoardEmulator, clock: SimulatedClock
+) -> None:
+    leds.set_heart(RGB(200, 0, 0), 60)
+    leds.set_cheeks(RGB(0, 0, 90))
+    leds.set_mouth(5, RGB(0, 255, 0))
+    leds.set_brightness(0.6)
+    clock.advance(3.0)
+    emulator.heartbeat_now()
+    emulator.restart()
+    wait_until(lambda: leds.restores == 1, what="the restore after the reboot")
+    settle(leds.link, emulator)
+    board = emulator.leds
+    assert (board.heart, board.heart_bpm, board.left_cheek, board.right_cheek) == (
+        RGB(200, 0, 0),
+        60.0,
+        RGB(0, 0, 90),
+        RGB(0, 0, 90),
+    )
+    assert (board.mouth_level, board.mouth_color) == (5, RGB(0, 255, 0))
+    assert board.brightness == pytest.approx(0.6, abs=0.004)
+    assert leds.stats.board_restarts == 1 and leds.stats.unmatched_acks == 0
+    leds.set_mouth(1)  # acknowledged commands still work after the restore
+
+
+def test_touch_timestamps_follow_the_board_clock_after_a_reboot(
+    touch: CanTouchSensors, emulator: BodyBoardEmulator, clock: SimulatedClock
+) -> None:
+    clock.advance(5.0)
+    settle(touch.link, emulator)
+    emulator.restart()  # board time starts again at 0 while the robot clock is at 5 s
+    settle(touch.link, emulator)  # (on a simulated clock, time must not jump while frames are in flight)
+    clock.advance(0.5)
+    emulator.touch(2)
+    clock.advance(0.1)
+    settle(touch.link, emulator)
+    events = touch.poll_events()
+    assert [(e.pad, e.touched) for e in events] == [("left_arm", True)]
+    assert events[0].timestamp == pytest.approx(5.5, abs=0.0011)
+
+
 def test_a_dead_bus_reaches_the_caller(touch: CanTouchSensors, leds: CanLeds) -> None:
     link = touch.link
     assert link is not None and link.bus is not None
