@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -234,3 +239,49 @@ class TestSileroContract(_ContractMic, VoiceContract):
         dev = SileroVoiceActivity(SileroParams(), clock=self.clock, stream_factory=self.factory)
         self.factory.sync = dev.wait_idle
         return dev
+
+
+ASOUNDRC = """
+pcm.nullmic {
+    type null
+    hint { show on description "Silent null microphone for tests" }
+}
+"""
+
+REAL_CAPTURE = """
+import json, threading
+from drivers.audio.microphone import WebRtcParams, WebRtcVoiceActivity
+dev = WebRtcVoiceActivity(WebRtcParams(device="nullmic", queue_s=0.3))
+dev.open()
+pause = threading.Event()
+for _ in range(500):
+    if dev.stats.blocks >= 50:
+        break
+    pause.wait(0.01)
+result = {"blocks": dev.stats.blocks, "frames": dev.stats.frames, "dropped": dev.stats.dropped_blocks,
+          "healthy": dev.health().ok, "kinds": sorted({e.kind.value for e in dev.poll_events()})}
+dev.close()
+print(json.dumps(result))
+"""
+
+
+def test_real_portaudio_capture_on_an_alsa_null_device(tmp_path: Path) -> None:
+    """The real sounddevice.InputStream on ALSA's null PCM. That device delivers whatever is in its
+    buffer (not silence) as fast as ALSA can, so this checks the plumbing only: PortAudio calls the
+    driver's callback, blocks reach the VAD thread and are analysed, the flood is absorbed by
+    dropping (and counting) blocks, and the device stays healthy."""
+    try:
+        import sounddevice  # noqa: F401
+    except OSError:
+        pytest.skip("the PortAudio library is not installed (apt install libportaudio2)")
+    (tmp_path / ".asoundrc").write_text(ASOUNDRC)
+    env = {**os.environ, "HOME": str(tmp_path)}
+    root = Path(__file__).resolve().parents[3]
+    done = subprocess.run(
+        [sys.executable, "-c", REAL_CAPTURE], env=env, cwd=root, capture_output=True, text=True, timeout=60, check=False
+    )
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    assert result["healthy"] is True
+    assert result["blocks"] >= 50 and result["frames"] == result["blocks"]
+    assert set(result["kinds"]) <= {"speech_started", "speech_ended"}
