@@ -197,6 +197,7 @@ class BodyBoardLink:
         self._seq = 0
         self._last_heartbeat: float | None = None
         self._last_uptime: int | None = None
+        self._heartbeat_lost = False
         self._first_heartbeat = threading.Event()
         self._healthy = False
         self._health_detail = "no heartbeat yet"
@@ -251,6 +252,7 @@ class BodyBoardLink:
         self._first_heartbeat.clear()
         self._last_heartbeat = None
         self._last_uptime = None
+        self._heartbeat_lost = False
         self._healthy = False
         self._health_detail = "no heartbeat yet"
         self._worker = BackgroundWorker(
@@ -372,6 +374,7 @@ class BodyBoardLink:
                 listener.on_board_restart(now)
         self.firmware = hb.firmware
         self._last_heartbeat = now
+        self._heartbeat_lost = False
         self.board_state = BoardState(hb.state)
         ok = self.board_state is not BoardState.FAULT
         detail = "" if self.board_state is BoardState.OK else f"board reports state {self.board_state.name.lower()}"
@@ -420,6 +423,7 @@ class BodyBoardLink:
             last = self._last_heartbeat
             if last is not None and self._healthy and now - last > self.params.heartbeat_timeout_s:
                 self._healthy = False
+                self._heartbeat_lost = True
                 self._health_detail = f"no heartbeat for {now - last:.3f} s"
                 self._notify(
                     DeviceTimeoutError(
@@ -484,6 +488,12 @@ class BodyBoardLink:
         board rejects the command.
         """
         self.raise_if_failed()
+        with self._lock:
+            lost = self._heartbeat_lost
+            detail = self._health_detail
+        if lost:
+            # Fail fast: the loop must not wait ack_timeout_s on every command to a silent board.
+            raise DeviceTimeoutError(device, f"the body board on {self.where} is not answering ({detail})")
         seq = self._next_seq()
         msg = build(seq)
         if msg.arbitration_id not in LED_COMMAND_IDS:

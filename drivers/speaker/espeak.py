@@ -121,6 +121,7 @@ class _Job:
     stage: str = "synth"
     started: float = 0.0
     track: list[int] = field(default_factory=list)
+    stderr_path: Path | None = None
 
 
 class EspeakSpeaker(Speaker):
@@ -297,8 +298,9 @@ class EspeakSpeaker(Speaker):
         if wanted is not None or (job is not None and job.gen != gen):
             if job is not None:
                 self._kill(job)
-                self._job = job = None
-                self._set_mouth(0)
+                self._stderr_of(job)  # removes the file
+                self._finish(job)
+                job = None
             if wanted is not None and wanted.gen == gen:
                 self._job = job = self._start(wanted)
         if job is not None:
@@ -335,8 +337,13 @@ class EspeakSpeaker(Speaker):
         return job if job.proc is not None else None
 
     def _spawn(self, cmd: list[str], job: _Job) -> subprocess.Popen[bytes] | None:
+        # stderr goes to a file, not a pipe: a chatty player can never block on a full pipe, and
+        # stop() may kill the process from another thread without racing a reader.
+        assert self._tmp is not None
+        job.stderr_path = Path(self._tmp.name) / f"stderr-{job.gen}-{job.stage}.txt"
         try:
-            return subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+            with open(job.stderr_path, "wb") as err:
+                return subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err)
         except OSError as exc:
             self._fail(job, f"cannot run {cmd[0]!r}: {exc}")
             return None
@@ -370,10 +377,12 @@ class EspeakSpeaker(Speaker):
                 i = int((self.clock.now() - job.started) * self.params.mouth_fps)
                 self._set_mouth(job.track[i] if 0 <= i < len(job.track) else 0)
             return
-        stderr = proc.stderr.read().decode(errors="replace").strip() if proc.stderr else ""
-        if proc.stderr:
-            proc.stderr.close()
-        if rc != 0:
+        stderr = self._stderr_of(job)
+        with self._lock:
+            superseded = job.gen != self._gen
+        if superseded:  # stopped or replaced: killed on purpose, not a failure
+            self._finish(job)
+        elif rc != 0:
             what = "espeak-ng" if job.stage == "synth" else "the audio player"
             self._fail(job, f"{what} exited with {rc}" + (f": {stderr.splitlines()[-1]}" if stderr else ""))
             self._finish(job)
@@ -399,13 +408,26 @@ class EspeakSpeaker(Speaker):
         self._report_fault(DeviceOperationError(self.name, f"{job.kind}({job.what[:40]!r}): {message}"))
 
     def _kill(self, job: _Job) -> None:
+        """Kill the job's process (safe from any thread: only signals and waits)."""
         proc = job.proc
         if proc is not None and proc.poll() is None:
-            proc.kill()
+            with contextlib.suppress(OSError):
+                proc.kill()
             with contextlib.suppress(subprocess.TimeoutExpired):
                 proc.wait(1.0)
-        if proc is not None and proc.stderr:
-            proc.stderr.close()
+
+    @staticmethod
+    def _stderr_of(job: _Job) -> str:
+        path = job.stderr_path
+        if path is None:
+            return ""
+        try:
+            return path.read_bytes().decode(errors="replace").strip()
+        except OSError:
+            return ""
+        finally:
+            with contextlib.suppress(OSError):
+                path.unlink()
 
     def _command(self, wav: Path) -> list[str]:
         return [a.replace("{file}", str(wav)) for a in self._player]

@@ -42,6 +42,9 @@ def run(args: argparse.Namespace) -> int:
         min_speech_ms=args.min_speech_ms,
     )
     if args.threshold is not None:
+        if args.backend != "silero":
+            print("mini vad: --threshold applies to --backend silero (webrtcvad: --aggressiveness)", file=sys.stderr)
+            return EXIT_USAGE
         if not 0.0 < args.threshold <= 1.0:
             print(f"mini vad: --threshold must be in (0, 1], got {args.threshold}", file=sys.stderr)
             return EXIT_USAGE

@@ -53,3 +53,10 @@ def test_bad_threshold_is_a_usage_error(
     recording: tuple[Path, list[tuple[float, float]]], capsys: pytest.CaptureFixture[str]
 ) -> None:
     assert main(["vad", str(recording[0]), "--backend", "silero", "--threshold", "1.5"]) == 2
+
+
+def test_threshold_needs_the_silero_backend(
+    recording: tuple[Path, list[tuple[float, float]]], capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["vad", str(recording[0]), "--threshold", "0.6"]) == 2
+    assert "--threshold applies to --backend silero" in capsys.readouterr().err

@@ -278,3 +278,50 @@ def test_robot_attaches_its_leds_as_the_mouth() -> None:
 class TestEspeakContract(SpeakerContract):
     def make_device(self) -> EspeakSpeaker:
         return EspeakSpeaker(EspeakParams(player=REALTIME_NULL_PLAYER, check_device=True), clock=MonotonicClock())
+
+
+def test_stopping_is_not_reported_as_a_player_failure(make: Callable[..., EspeakSpeaker], tmp_path: Path) -> None:
+    pidfile = tmp_path / "pid"
+    dev = make(player=hold_player(pidfile))
+    for _ in range(5):
+        pidfile.unlink(missing_ok=True)
+        dev.say("una frase larga que no va a terminar")
+        wait_until(lambda: pidfile.exists() and pidfile.read_text().strip() != "")
+        dev.stop()
+    wait_until(lambda: not alive(int(pidfile.read_text())))
+    assert dev.poll_faults() == []
+    assert dev.health().ok
+
+
+def test_config_builds_the_speaker() -> None:
+    from mini_hw.config import parse_config
+
+    cfg = parse_config(
+        {
+            "speaker": {
+                "driver": "espeak",
+                "language": "en",
+                "voices": {"en": "en-gb", "es": "es-419"},
+                "player": ["aplay", "-q", "{file}"],
+                "sounds": {"snore": "snore.wav"},
+            }
+        }
+    )
+    params = cfg.devices["speaker"].params
+    assert cfg.devices["speaker"].driver_class is EspeakSpeaker
+    assert params.voices == {"en": "en-gb", "es": "es-419"} and params.player == ["aplay", "-q", "{file}"]
+
+
+def test_no_temporary_files_pile_up(make: Callable[..., EspeakSpeaker], tmp_path: Path) -> None:
+    pidfile = tmp_path / "pid"
+    dev = make(player=hold_player(pidfile))
+    for _ in range(3):
+        pidfile.unlink(missing_ok=True)
+        dev.say("hola")
+        wait_until(lambda: pidfile.exists() and pidfile.read_text().strip() != "")
+    dev.stop()
+    wait_until(lambda: not alive(int(pidfile.read_text())))
+    wait_until(lambda: dev._job is None, what="the worker to drop the stopped job")
+    assert dev._tmp is not None
+    leftovers = sorted(p.name for p in Path(dev._tmp.name).iterdir() if not p.name.endswith("-check.wav"))
+    assert leftovers == []

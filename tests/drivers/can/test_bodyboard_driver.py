@@ -153,11 +153,16 @@ def test_missing_heartbeat_marks_both_unhealthy_and_recovery_is_automatic(
     assert len(faults) == 1 and isinstance(faults[0].error, DeviceTimeoutError) and not faults[0].recovered
     assert "touch" in str(faults[0].error)
     assert [f.recovered for f in leds.poll_faults()] == [False]
+    with pytest.raises(DeviceTimeoutError, match="not answering"):
+        leds.set_mouth(2)  # fails at once: no ack wait on a silent board
+    assert emulator.commands == []
     emulator.resume_heartbeat()
     wait_until(lambda: touch.health().ok, what="recovery after the heartbeat returned")
     assert leds.health().ok
     assert [f.recovered for f in touch.poll_faults()] == [True]
     assert [f.recovered for f in leds.poll_faults()] == [True]
+    leds.set_mouth(2)
+    assert emulator.leds.mouth_level == 2
 
 
 def test_unknown_and_malformed_frames_are_counted_and_ignored(
