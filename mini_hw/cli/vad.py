@@ -35,12 +35,16 @@ def run(args: argparse.Namespace) -> int:
     except BackendUnavailable as exc:
         print(f"mini vad: {exc}", file=sys.stderr)
         return 1
-    params = replace(
-        default_segmenter_params(args.backend),
-        start_ms=args.start_ms,
-        end_hangover_ms=args.end_hangover_ms,
-        min_speech_ms=args.min_speech_ms,
-    )
+    try:
+        params = replace(
+            default_segmenter_params(args.backend),
+            start_ms=args.start_ms,
+            end_hangover_ms=args.end_hangover_ms,
+            min_speech_ms=args.min_speech_ms,
+        )
+    except ValueError as exc:
+        print(f"mini vad: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     if args.threshold is not None:
         if args.backend != "silero":
             print("mini vad: --threshold applies to --backend silero (webrtcvad: --aggressiveness)", file=sys.stderr)

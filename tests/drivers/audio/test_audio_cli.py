@@ -60,3 +60,10 @@ def test_threshold_needs_the_silero_backend(
 ) -> None:
     assert main(["vad", str(recording[0]), "--threshold", "0.6"]) == 2
     assert "--threshold applies to --backend silero" in capsys.readouterr().err
+
+
+def test_negative_hangover_is_a_usage_error(
+    recording: tuple[Path, list[tuple[float, float]]], capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["vad", str(recording[0]), "--end-hangover-ms", "-5"]) == 2
+    assert "must be >= 0" in capsys.readouterr().err
