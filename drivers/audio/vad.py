@@ -71,12 +71,19 @@ class WebRtcDetector:
         """webrtcvad keeps only a short adaptive noise estimate; nothing to clear between streams."""
 
 
-def silero_model_path(filename: str = "silero_vad.onnx") -> Path:
-    """The ONNX model shipped inside the installed ``silero-vad`` wheel.
+BUNDLED_MODELS = Path(__file__).resolve().parent / "data"
+"""Where mini-hw ships a copy of Silero's ONNX model (MIT licence; see data/SOURCE.txt)."""
 
-    Located with ``importlib.util.find_spec`` so the package (which imports torch) is not imported
-    and nothing is ever fetched from a model hub.
+
+def silero_model_path(filename: str = "silero_vad.onnx") -> Path:
+    """The Silero ONNX model: the copy shipped with mini-hw, else the one in a ``silero-vad`` wheel.
+
+    The installed package is located with ``importlib.util.find_spec`` so it (and the torch it
+    imports) is never imported, and nothing is ever fetched from a model hub.
     """
+    bundled = BUNDLED_MODELS / filename
+    if bundled.is_file():
+        return bundled
     spec = importlib.util.find_spec("silero_vad")
     if spec is None or not spec.submodule_search_locations:
         raise BackendUnavailable("silero-vad is not installed: pip install 'mini-hw[silero]'")
