@@ -25,8 +25,14 @@ BUILTIN_DRIVERS: dict[str, dict[str, str]] = {
     "touch": {"fake": "hal_fakes.touch:FakeTouchSensors"},
     "voice": {"fake": "hal_fakes.voice:FakeVoiceActivity"},
     "leds": {"fake": "hal_fakes.leds:FakeLeds"},
-    "eyes": {"fake": "hal_fakes.eyes:FakeEyes"},
-    "servos": {"fake": "hal_fakes.servos:FakeServos"},
+    "eyes": {
+        "fake": "hal_fakes.eyes:FakeEyes",
+        "goldelox": "drivers.goldelox.eyes:GoldeloxEyes",
+    },
+    "servos": {
+        "fake": "hal_fakes.servos:FakeServos",
+        "dynamixel": "drivers.dynamixel.servos:DynamixelServos",
+    },
     "tablet": {"fake": "hal_fakes.tablet:FakeTablet"},
     "speaker": {"fake": "hal_fakes.speaker:FakeSpeaker"},
 }

@@ -1,0 +1,498 @@
+"""Mini's five joints on a Dynamixel bus: the :class:`~mini_hw.devices.servos.Servos` driver.
+
+Each joint is one servo id. Joint angles (degrees, 0 at the joint's centre) map to raw positions
+through the joint's ``offsets_deg`` and ``directions`` and the model's control table. The HAL
+checks every target against the joint limits before :meth:`DynamixelServos._move` runs, and the
+driver checks at configuration time that those limits map to valid raw positions, so no
+out-of-range position is ever sent.
+
+A move is one broadcast SYNC_WRITE (profile velocity and goal position together when they are
+adjacent in the table, as on the X series); positions are one SYNC_READ (Protocol 2.0) or one READ
+per servo (1.0). A servo that stops answering makes the call fail after the bounded retries with
+:class:`~drivers.dynamixel.errors.DynamixelTimeoutError` naming the joint, marks the device
+unhealthy and queues a :class:`~mini_hw.events.FaultEvent`; a pulled cable does the same with
+:class:`~mini_hw.errors.DeviceDisconnectedError`, and later calls reconnect (at most once per
+``reconnect_interval_s``) and restore torque.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+from drivers.dynamixel.bus import BusStats, DynamixelBus
+from drivers.dynamixel.codec import CODECS, Codec
+from drivers.dynamixel.control_table import CONTROL_TABLES, ControlTable
+from drivers.dynamixel.errors import (
+    DynamixelHardwareError,
+    DynamixelProtocolError,
+    DynamixelStatusError,
+    DynamixelTimeoutError,
+)
+from mini_hw.clock import Clock
+from mini_hw.device import DeviceHealth
+from mini_hw.devices.servos import JointCommand, ServoParams, Servos
+from mini_hw.errors import (
+    DeviceDisconnectedError,
+    DeviceInitError,
+    DeviceOperationError,
+    HalError,
+    InvalidCommandError,
+)
+
+DEFAULT_IDS: dict[str, int] = {"base": 1, "left_arm": 2, "right_arm": 3, "head_pan": 4, "head_tilt": 5}
+
+
+@dataclass(frozen=True)
+class DynamixelParams(ServoParams):
+    """Configuration of a Dynamixel bus (joint limits come from :class:`ServoParams`)."""
+
+    port: str = "/dev/ttyUSB0"
+    """pyserial URL of the bus adapter: a device path, ``spy://...``, ``loop://``..."""
+    baudrate: int = 1_000_000
+    model: str = "x-series"
+    """Control table name (see :data:`~drivers.dynamixel.control_table.CONTROL_TABLES`); sets the protocol."""
+    ids: dict[str, int] = field(default_factory=lambda: dict(DEFAULT_IDS))
+    """Servo id of every joint."""
+    offsets_deg: dict[str, float] = field(default_factory=dict)
+    """Servo angle (from its centre) at which the joint is at 0 degrees; default 0."""
+    directions: dict[str, int] = field(default_factory=dict)
+    """+1 (default) or -1 when the servo turns opposite to the joint's positive direction."""
+    timeout_s: float = 0.02
+    """How long one attempt waits for the replies (plus their wire time)."""
+    retries: int = 2
+    """Extra attempts for servos that did not answer (or answered with a CRC error)."""
+    reconnect_interval_s: float = 1.0
+    """After a disconnection, the least time between two attempts to reopen the port."""
+    check_model: bool = True
+    """Refuse to open if a servo reports a model number the control table does not list."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        table = CONTROL_TABLES.get(self.model)
+        if table is None:
+            raise ValueError(f"unknown servo model {self.model!r} (known: {', '.join(sorted(CONTROL_TABLES))})")
+        codec = CODECS[table.protocol]
+        missing = [j for j in self.joints if j not in self.ids]
+        if missing:
+            raise ValueError(f"joints {missing} have no servo id in 'ids'")
+        extra = sorted(set(self.ids) - set(self.joints))
+        if extra:
+            raise ValueError(f"'ids' names joints that are not configured: {extra}")
+        seen: dict[int, str] = {}
+        for joint, dxl_id in self.ids.items():
+            if not isinstance(dxl_id, int) or not 0 <= dxl_id <= codec.max_id:
+                raise ValueError(f"ids.{joint}: servo id must be an integer in 0-{codec.max_id}, got {dxl_id!r}")
+            if dxl_id in seen:
+                raise ValueError(f"ids.{joint}: id {dxl_id} is already used by {seen[dxl_id]!r}")
+            seen[dxl_id] = joint
+        for name, table_ in (("offsets_deg", self.offsets_deg), ("directions", self.directions)):
+            unknown = sorted(set(table_) - set(self.joints))
+            if unknown:
+                raise ValueError(f"{name} names unknown joints {unknown}")
+        for joint, direction in self.directions.items():
+            if direction not in (1, -1):
+                raise ValueError(f"directions.{joint} must be 1 or -1, got {direction!r}")
+        if self.baudrate <= 0:
+            raise ValueError(f"baudrate must be > 0, got {self.baudrate}")
+        if not self.timeout_s > 0:
+            raise ValueError(f"timeout_s must be > 0, got {self.timeout_s}")
+        if not 0 <= self.retries <= 10:
+            raise ValueError(f"retries must be in 0-10, got {self.retries}")
+        if self.reconnect_interval_s < 0:
+            raise ValueError(f"reconnect_interval_s must be >= 0, got {self.reconnect_interval_s}")
+        for joint, cfg in self.joints.items():
+            for limit in (cfg.min_deg, cfg.max_deg):
+                ticks = _joint_to_ticks(table, self.offsets_deg.get(joint, 0.0), self.directions.get(joint, 1), limit)
+                if not table.min_tick <= ticks <= table.max_tick:
+                    raise ValueError(
+                        f"joint {joint!r}: limit {limit} deg maps to raw position {ticks}, outside "
+                        f"{table.min_tick}-{table.max_tick} of {table.name} (check offsets_deg / the limits)"
+                    )
+
+
+def _joint_to_ticks(table: ControlTable, offset: float, direction: int, deg: float) -> int:
+    return table.degrees_to_ticks(offset + direction * deg)
+
+
+class DynamixelServos(Servos):
+    """The robot's joints on one Dynamixel bus (X series in Protocol 2.0 by default)."""
+
+    Params = DynamixelParams
+    params: DynamixelParams
+
+    def __init__(self, params: Any = None, *, clock: Clock | None = None, name: str | None = None):
+        super().__init__(params, clock=clock, name=name)
+        self.table: ControlTable = CONTROL_TABLES[self.params.model]
+        self.codec: Codec = CODECS[self.table.protocol]
+        self._ids: dict[str, int] = dict(self.params.ids)
+        self._joint_of: dict[int, str] = {v: k for k, v in self._ids.items()}
+        self._bus: DynamixelBus | None = None
+        self._problem: str | None = None
+        self._alerts: dict[int, int] = {}
+        self._last_speed: dict[str, int] = {}
+        self._torque: dict[str, bool] = {}
+        self._last_reconnect = float("-inf")
+        self.models: dict[str, int] = {}
+        """Model number of each joint's servo, read at open."""
+
+    # -- naming ----------------------------------------------------------------------------------
+    def describe_id(self, dxl_id: int) -> str:
+        joint = self._joint_of.get(dxl_id)
+        return f"joint {joint!r} (id {dxl_id})" if joint else f"id {dxl_id}"
+
+    def servo_id(self, joint: str) -> int:
+        return self._ids[joint]
+
+    def to_ticks(self, joint: str, deg: float) -> int:
+        """Joint angle to raw position, through the joint's offset and direction."""
+        p = self.params
+        return _joint_to_ticks(self.table, p.offsets_deg.get(joint, 0.0), p.directions.get(joint, 1), deg)
+
+    def to_degrees(self, joint: str, ticks: int) -> float:
+        p = self.params
+        return p.directions.get(joint, 1) * (self.table.ticks_to_degrees(ticks) - p.offsets_deg.get(joint, 0.0))
+
+    @property
+    def bus(self) -> DynamixelBus:
+        if self._bus is None:
+            raise DeviceDisconnectedError(self.name, "not connected")
+        return self._bus
+
+    @property
+    def stats(self) -> BusStats:
+        """Bytes, transactions, retries and timeouts since the port was (re)opened."""
+        return self.bus.stats
+
+    # -- lifecycle -------------------------------------------------------------------------------
+    def _make_bus(self) -> DynamixelBus:
+        p = self.params
+        return DynamixelBus(
+            self.name,
+            p.port,
+            p.baudrate,
+            self.codec,
+            timeout_s=p.timeout_s,
+            retries=p.retries,
+            describe=self.describe_id,
+            on_alert=self._on_alert,
+        )
+
+    def _open(self) -> None:
+        bus = self._make_bus()
+        bus.open()
+        self._bus = bus
+        try:
+            self._identify()
+            self._torque = {}
+            self._hold_and_enable(list(self._ids))
+        except HalError as exc:
+            bus.close()
+            self._bus = None
+            if isinstance(exc, DeviceInitError):
+                raise
+            raise DeviceInitError(
+                self.name, f"servos on {self.params.port!r} did not initialise: {exc.message}"
+            ) from exc
+        self._problem = None
+        self._alerts = {}
+
+    def _identify(self) -> None:
+        """PING every configured servo and check its model; name what is missing and what answers."""
+        bus = self.bus
+        missing = []
+        self.models = {}
+        for joint, dxl_id in self._ids.items():
+            try:
+                self.models[joint] = bus.model_number(dxl_id)
+            except DynamixelTimeoutError:
+                missing.append(joint)
+        if missing:
+            try:
+                found = bus.scan()
+            except HalError:
+                found = {}
+            seen = ", ".join(f"{i} (model {m})" for i, m in found.items()) or "none"
+            names = ", ".join(f"{j!r} (id {self._ids[j]})" for j in missing)
+            raise DeviceInitError(
+                self.name,
+                f"no answer from joints {names} on {self.params.port!r} at {self.params.baudrate} baud "
+                f"(protocol {self.codec.version}); ids that answer: {seen}",
+            )
+        if self.params.check_model:
+            for joint, model in self.models.items():
+                if self.table.model_name(model) is None:
+                    known = ", ".join(f"{n} ({m})" for m, n in self.table.models.items())
+                    raise DeviceInitError(
+                        self.name,
+                        f"joint {joint!r} (id {self._ids[joint]}) reports model number {model}, which the "
+                        f"{self.table.name!r} control table does not list (known: {known}); set check_model = false "
+                        "to accept it",
+                    )
+
+    def _close(self) -> None:
+        bus = self._bus
+        self._bus = None
+        if bus is None:
+            return
+        try:
+            if bus.is_open:
+                # One broadcast reaches every servo at once; reading the flags back confirms it
+                # (and tells which servo, if any, kept its torque).
+                item = self.table.item("torque_enable")
+                ids = list(self._ids.values())
+                bus.sync_write(item.address, item.size, dict.fromkeys(ids, item.encode(0)))
+                bus.sync_read(item.address, item.size, ids)
+        except HalError:
+            pass  # the transport is gone: nothing more can be done
+        finally:
+            bus.close()
+
+    # -- faults and health -----------------------------------------------------------------------
+    def _on_alert(self, dxl_id: int, error: int) -> None:
+        if dxl_id in self._alerts:
+            return
+        self._alerts[dxl_id] = error
+        detail = "hardware alert"
+        if self.codec.version == 1:
+            from drivers.dynamixel.protocol1 import error_text
+
+            detail = f"hardware alert: {error_text(error)}"
+        err = DynamixelHardwareError(self.name, f"{self.describe_id(dxl_id)}: {detail}", dxl_id, error)
+        self._fault(err)
+
+    def _fault(self, err: HalError) -> None:
+        if self._problem != err.message:
+            self._problem = err.message
+            self._report_fault(err)
+
+    def _recovered(self) -> None:
+        if self._problem is not None and not self._alerts:
+            self._problem = None
+            self._report_fault(None, recovered=True)
+
+    def _call(self, fn: Any, *args: Any) -> Any:
+        """Run one bus operation: reconnect if needed, turn failures into faults, note recoveries."""
+        self._ensure_connected()
+        try:
+            result = fn(*args)
+        except (DeviceDisconnectedError, DynamixelTimeoutError, DynamixelProtocolError) as exc:
+            self._fault(exc)
+            if isinstance(exc, DeviceDisconnectedError):
+                self._drop_bus()
+            raise
+        self._recovered()
+        return result
+
+    def _drop_bus(self) -> None:
+        if self._bus is not None:
+            self._bus.close()
+        self._last_reconnect = self.clock.now()
+
+    def _ensure_connected(self) -> None:
+        if self._bus is not None and self._bus.is_open:
+            return
+        now = self.clock.now()
+        wait = self.params.reconnect_interval_s - (now - self._last_reconnect)
+        if wait > 0:
+            raise DeviceDisconnectedError(
+                self.name, f"bus {self.params.port!r} is disconnected (next reconnection attempt in {wait:.2f} s)"
+            )
+        self.reconnect()
+
+    def reconnect(self) -> None:
+        """Reopen the port now, check every servo answers and restore the torque state."""
+        self._require_open()
+        self._last_reconnect = self.clock.now()
+        if self._bus is not None:
+            self._bus.close()
+        bus = self._make_bus()
+        try:
+            bus.open()
+        except DeviceInitError as exc:
+            err = DeviceDisconnectedError(self.name, f"reconnection failed: {exc.message}")
+            self._fault(err)
+            raise err from exc
+        self._bus = bus
+        try:
+            self._identify()
+            torque_on = [j for j, on in self._torque.items() if on]
+            self._alerts = {}
+            if torque_on:
+                self._hold_and_enable(torque_on)
+        except HalError as exc:
+            bus.close()
+            err = DeviceDisconnectedError(self.name, f"reconnected to {self.params.port!r} but: {exc.message}")
+            self._fault(err)
+            raise err from exc
+        self._recovered()
+
+    def health(self) -> DeviceHealth:
+        """PING every servo now (and decode hardware errors); never raises."""
+        if not self.is_open:
+            return DeviceHealth(False, "closed")
+        try:
+            self._ensure_connected()
+        except HalError as exc:
+            return DeviceHealth(False, exc.message)
+        problems = []
+        bus = self.bus
+        for joint, dxl_id in self._ids.items():
+            try:
+                status = bus.ping(dxl_id)
+            except DeviceDisconnectedError as exc:
+                self._fault(exc)
+                self._drop_bus()
+                return DeviceHealth(False, exc.message)
+            except HalError as exc:
+                problems.append(exc.message)
+                continue
+            if self.codec.hardware_alert(status.error):
+                problems.append(f"joint {joint!r} (id {dxl_id}): {self._hardware_text(dxl_id, status.error)}")
+            else:
+                self._alerts.pop(dxl_id, None)
+        if problems:
+            detail = "; ".join(problems)
+            self._fault(DeviceOperationError(self.name, detail))
+            return DeviceHealth(False, detail)
+        self._recovered()
+        return DeviceHealth(True, f"{len(self._ids)} servos answer on {self.params.port}")
+
+    def _hardware_text(self, dxl_id: int, error: int) -> str:
+        if self.codec.version == 1:
+            from drivers.dynamixel.protocol1 import error_text
+
+            return f"hardware alert: {error_text(error)}"
+        name = self.table.hardware_error_item
+        if name is None:
+            return "hardware alert"
+        item = self.table.item(name)
+        try:
+            bits = item.decode(self.bus.read(dxl_id, item.address, item.size))
+        except HalError:
+            return "hardware alert (hardware error status unreadable)"
+        texts = [text for bit, text in self.table.hardware_error_bits.items() if bits & bit]
+        return f"hardware alert: {', '.join(texts) or f'bits 0x{bits:02X}'} (reboot the servo to clear)"
+
+    def hardware_errors(self) -> dict[str, str]:
+        """Joints whose servo raises its hardware alert now, with the decoded reason."""
+        self._require_open()
+        out = {}
+        for joint, dxl_id in self._ids.items():
+            status = self._call(self.bus.ping, dxl_id)
+            if self.codec.hardware_alert(status.error):
+                out[joint] = self._hardware_text(dxl_id, status.error)
+        return out
+
+    # -- HAL hooks -------------------------------------------------------------------------------
+    def _move(self, plan: dict[str, JointCommand]) -> None:
+        self._call(self._send_move, plan)
+
+    def _send_move(self, plan: dict[str, JointCommand]) -> None:
+        table = self.table
+        goal = table.item("goal_position")
+        speed = table.item(table.speed_item)
+        goals = {self._ids[j]: goal.encode(self.to_ticks(j, c.target_deg)) for j, c in plan.items()}
+        raw_speeds = {j: table.speed_to_raw(c.speed_dps) for j, c in plan.items()}
+        speeds = {self._ids[j]: speed.encode(raw) for j, raw in raw_speeds.items()}
+        changed = any(self._last_speed.get(j) != raw for j, raw in raw_speeds.items())
+        bus = self.bus
+        if changed and speed.address + speed.size == goal.address:
+            bus.sync_write(speed.address, speed.size + goal.size, {i: speeds[i] + goals[i] for i in goals})
+        elif changed and goal.address + goal.size == speed.address:
+            bus.sync_write(goal.address, speed.size + goal.size, {i: goals[i] + speeds[i] for i in goals})
+        else:
+            if changed:
+                bus.sync_write(speed.address, speed.size, speeds)
+            bus.sync_write(goal.address, goal.size, goals)
+        self._last_speed.update(raw_speeds)
+
+    def _read_all(self, item_name: str, joints: list[str]) -> dict[str, int]:
+        item = self.table.item(item_name)
+        data = self.bus.sync_read(item.address, item.size, [self._ids[j] for j in joints])
+        return {j: item.decode(data[self._ids[j]]) for j in joints}
+
+    def _positions(self) -> dict[str, float]:
+        raw = self._call(self._read_all, "present_position", list(self._ids))
+        return {j: self.to_degrees(j, ticks) for j, ticks in raw.items()}
+
+    def _is_moving(self, joint: str | None) -> bool:
+        joints = list(self._ids) if joint is None else [joint]
+        flags = self._call(self._read_all, "moving", joints)
+        return any(flags.values())
+
+    def _set_torque(self, enabled: bool, joints: list[str]) -> None:
+        if enabled:
+            self._call(self._hold_and_enable, joints)
+        else:
+            self._call(self._write_torque, joints, False)
+
+    def _hold_and_enable(self, joints: list[str]) -> None:
+        """Set each goal to the present position, then torque on, so no joint jumps."""
+        present = self._read_all("present_position", joints)
+        goal = self.table.item("goal_position")
+        self.bus.sync_write(goal.address, goal.size, {self._ids[j]: goal.encode(t) for j, t in present.items()})
+        self._write_torque(joints, True)
+
+    def _write_torque(self, joints: list[str], enabled: bool) -> None:
+        item = self.table.item("torque_enable")
+        for joint in joints:
+            self.bus.write(self._ids[joint], item.address, item.encode(int(enabled)))
+            self._torque[joint] = enabled
+
+    # -- extras for researchers ----------------------------------------------------------------
+    def scan(self, ids: Iterable[int] | None = None) -> dict[int, int]:
+        """Servo ids that answer on the bus -> model number."""
+        self._require_open()
+        result: dict[int, int] = self._call(self.bus.scan, ids)
+        return result
+
+    def read_item(self, joint: str, item: str) -> int:
+        """Read one control-table item (by name, e.g. ``"present_temperature"``) of a joint's servo."""
+        self._require_open()
+        entry = self._item(joint, item)
+        data = self._call(self.bus.read, self._ids[joint], entry.address, entry.size)
+        return entry.decode(data)
+
+    def write_item(self, joint: str, item: str, value: int) -> None:
+        """Write one control-table item of a joint's servo (the servo checks the value and access)."""
+        self._require_open()
+        entry = self._item(joint, item)
+        if not entry.writable:
+            raise InvalidCommandError(self.name, f"control-table item {item!r} is read-only")
+        if item in ("goal_position", "id"):
+            raise InvalidCommandError(self.name, f"use move() (not write_item) to set {item!r}")
+        try:
+            data = entry.encode(value)
+        except OverflowError:
+            raise InvalidCommandError(self.name, f"{value} does not fit {item!r} ({entry.size} bytes)") from None
+        self._call(self.bus.write, self._ids[joint], entry.address, data)
+
+    def _item(self, joint: str, item: str) -> Any:
+        if joint not in self._ids:
+            raise InvalidCommandError(self.name, f"unknown joint {joint!r}")
+        try:
+            return self.table.item(item)
+        except KeyError as exc:
+            raise InvalidCommandError(self.name, str(exc.args[0])) from None
+
+    def reboot(self, joint: str) -> None:
+        """Reboot a joint's servo (clears a hardware error); its torque is restored afterwards."""
+        self._require_open()
+        if joint not in self._ids:
+            raise InvalidCommandError(self.name, f"unknown joint {joint!r}")
+        if self.codec.version != 2:
+            raise InvalidCommandError(self.name, "REBOOT needs Protocol 2.0")
+        self._call(self.bus.reboot, self._ids[joint])
+        self._alerts.pop(self._ids[joint], None)
+        if self._torque.get(joint):
+            self._call(self._hold_and_enable, [joint])
+
+
+__all__ = [
+    "DynamixelParams",
+    "DynamixelServos",
+    "DynamixelStatusError",
+    "DynamixelTimeoutError",
+]

@@ -1,0 +1,484 @@
+"""An emulated bus of Dynamixel servos (Protocol 2.0 X series by default, or 1.0 AX series).
+
+Each servo has its own control-table memory laid out by a
+:class:`~drivers.dynamixel.control_table.ControlTable`, moves toward its goal position at its
+profile velocity in the emulator's clock time (computed lazily when a packet arrives, so a
+:class:`~mini_hw.clock.SimulatedClock` makes motion deterministic), and answers with status
+packets carrying a correct CRC. An absent id is silent. Faults are configurable: dropped replies,
+corrupted CRCs, garbage between packets, a servo that stops answering, hardware alerts.
+
+Run it as a process::
+
+    python -m hal_fakes.emulators.dynamixel --ids 1,2,3,4,5 [--link /tmp/mini-servos]
+
+The first line of output is the pty path to give the driver as ``port``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import random
+import signal
+import sys
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from types import FrameType
+
+from drivers.dynamixel.codec import CODECS, Codec
+from drivers.dynamixel.control_table import CONTROL_TABLES, X_SERIES, ControlTable
+from drivers.dynamixel.protocol2 import Instruction, Packet, PacketError
+from hal_fakes.emulators.pty import PtyEmulator
+from mini_hw.clock import Clock
+
+
+@dataclass
+class EmulatedServo:
+    """One servo's state: its control-table memory and its true (fractional) position."""
+
+    table: ControlTable
+    memory: bytearray
+    position: float
+    """True position in ticks (present_position is this, rounded)."""
+    silent: bool = False
+    """When True the servo ignores everything (it stopped answering)."""
+    registered: list[tuple[int, bytes]] = field(default_factory=list)
+
+    def get(self, name: str) -> int:
+        item = self.table.item(name)
+        return item.decode(self.memory[item.address : item.address + item.size])
+
+    def put(self, name: str, value: int) -> None:
+        item = self.table.item(name)
+        self.memory[item.address : item.address + item.size] = item.encode(value)
+
+    @property
+    def id(self) -> int:
+        return self.get("id")
+
+    @property
+    def torque(self) -> bool:
+        return bool(self.get("torque_enable"))
+
+    @property
+    def hardware_error(self) -> int:
+        name = self.table.hardware_error_item
+        return self.get(name) if name else self._hw_bits
+
+    _hw_bits: int = 0
+
+
+class DynamixelEmulator(PtyEmulator):
+    """A bus of emulated servos behind one pty.
+
+    ``ids`` are the servos present; ``positions`` optional starting positions in ticks (default:
+    the table's centre). ``drop_rate``, ``corrupt_rate`` and ``garbage_rate`` are per-reply
+    probabilities of losing the reply, flipping its CRC, and sending random bytes before it
+    (seeded by ``seed``, so runs repeat).
+    """
+
+    def __init__(
+        self,
+        ids: Iterable[int] = (1, 2, 3, 4, 5),
+        *,
+        table: ControlTable = X_SERIES,
+        model_number: int | None = None,
+        positions: dict[int, int] | None = None,
+        clock: Clock | None = None,
+        link: str | None = None,
+        drop_rate: float = 0.0,
+        corrupt_rate: float = 0.0,
+        garbage_rate: float = 0.0,
+        seed: int = 0,
+    ) -> None:
+        self.table = table
+        self.codec: Codec = CODECS[table.protocol]
+        self.model_number = model_number if model_number is not None else min(table.models)
+        self._ids = sorted(set(ids))
+        for dxl_id in self._ids:
+            if not 0 <= dxl_id <= self.codec.max_id:
+                raise ValueError(f"servo id {dxl_id} is outside 0-{self.codec.max_id}")
+        self._start_positions = dict(positions or {})
+        self.drop_rate = drop_rate
+        self.corrupt_rate = corrupt_rate
+        self.garbage_rate = garbage_rate
+        self._rng = random.Random(seed)
+        self._drop_next = 0
+        self._corrupt_next = 0
+        self._garbage_next = b""
+        self.packets_received = 0
+        self.replies_sent = 0
+        self.replies_dropped = 0
+        super().__init__(link=link, clock=clock, name="dynamixel-emulator")
+        self._parser = self.codec.parser()
+        self.servos: dict[int, EmulatedServo] = {}
+        self._power_on()
+
+    # -- state -----------------------------------------------------------------------------------
+    def _power_on(self) -> None:
+        self.servos = {}
+        for dxl_id in self._ids:
+            memory = bytearray(self.table.size)
+            servo = EmulatedServo(self.table, memory, float(self._start_positions.get(dxl_id, self.table.center_tick)))
+            for name, item in self.table.items.items():
+                if item.default:
+                    servo.put(name, item.default)
+            servo.put("model_number", self.model_number)
+            servo.put("id", dxl_id)
+            servo.put("present_position", int(round(servo.position)))
+            servo.put("goal_position", int(round(servo.position)))
+            self.servos[dxl_id] = servo
+        self._updated = self.clock.now()
+        self._parser = self.codec.parser()
+
+    def on_replug(self) -> None:
+        """A replug is a power cycle: torque off, RAM back to defaults, positions kept."""
+        positions = {i: int(round(s.position)) for i, s in self.servos.items()}
+        self._start_positions.update(positions)
+        self._power_on()
+
+    def _advance(self) -> None:
+        now = self.clock.now()
+        dt = now - self._updated
+        self._updated = now
+        table = self.table
+        for servo in self.servos.values():
+            goal = float(servo.get("goal_position"))
+            if dt > 0 and servo.torque and servo.hardware_error == 0 and servo.position != goal:
+                speed_ticks = table.raw_to_speed(servo.get(table.speed_item)) * table.ticks_per_degree
+                step = speed_ticks * dt
+                error = goal - servo.position
+                servo.position = goal if abs(error) <= step else servo.position + (step if error > 0 else -step)
+            self._refresh(servo)
+
+    @staticmethod
+    def _refresh(servo: EmulatedServo) -> None:
+        """Derived registers: present position and the moving flag."""
+        servo.put("present_position", int(round(servo.position)))
+        moving = servo.torque and servo.hardware_error == 0 and servo.position != float(servo.get("goal_position"))
+        servo.put("moving", int(moving))
+
+    # -- fault controls (call from the emulator thread, or through .call()) ------------------------
+    def drop_replies(self, count: int = 1) -> None:
+        """Lose the next ``count`` status packets."""
+        self._drop_next += count
+
+    def corrupt_replies(self, count: int = 1) -> None:
+        """Send the next ``count`` status packets with a wrong CRC."""
+        self._corrupt_next += count
+
+    def inject_garbage(self, data: bytes) -> None:
+        """Send ``data`` (line noise) just before the next status packet."""
+        self._garbage_next += data
+
+    def set_silent(self, dxl_id: int, silent: bool = True) -> None:
+        """Make a servo stop (or resume) answering."""
+        self.servos[dxl_id].silent = silent
+
+    def set_hardware_error(self, dxl_id: int, bits: int) -> None:
+        """Raise (bits != 0) or clear a hardware error; a raised error turns torque off, as on a servo."""
+        servo = self.servos[dxl_id]
+        if self.table.hardware_error_item:
+            servo.put(self.table.hardware_error_item, bits)
+        else:
+            servo._hw_bits = bits
+        if bits:
+            servo.put("torque_enable", 0)
+
+    def set_position(self, dxl_id: int, ticks: int) -> None:
+        """Move a servo by hand (e.g. torque off and someone turns the joint)."""
+        servo = self.servos[dxl_id]
+        servo.position = float(ticks)
+        servo.put("present_position", ticks)
+
+    # -- protocol ---------------------------------------------------------------------------------
+    def on_data(self, data: bytes) -> None:
+        out = self.process(data)
+        if out:
+            self.send(out)
+
+    def process(self, data: bytes) -> bytes:
+        """Feed received bytes; return the bytes the bus sends back (usable without a pty)."""
+        packets = self._parser.feed(data)
+        replies: list[bytes] = []
+        bad_crc = getattr(self._parser, "bad_crc_ids", None)
+        while bad_crc:
+            dxl_id = bad_crc.popleft()
+            servo = self.servos.get(dxl_id)
+            if servo is not None and not servo.silent:
+                replies.append(self._status(servo, self.codec.error_byte("crc")))
+        for packet in packets:
+            self._advance()
+            self.packets_received += 1
+            try:
+                replies.extend(self._handle(packet))
+            except PacketError:
+                servo = self.servos.get(packet.id)
+                if servo is not None and not servo.silent:
+                    replies.append(self._status(servo, self.codec.error_byte("length")))
+        return b"".join(self._deliver(r) for r in replies)
+
+    def _deliver(self, reply: bytes) -> bytes:
+        rng = self._rng
+        prefix = b""
+        if self._garbage_next:
+            prefix, self._garbage_next = self._garbage_next, b""
+        elif self.garbage_rate and rng.random() < self.garbage_rate:
+            prefix = bytes(rng.randrange(256) for _ in range(rng.randrange(1, 8)))
+        if self._drop_next or (self.drop_rate and rng.random() < self.drop_rate):
+            self._drop_next = max(0, self._drop_next - 1)
+            self.replies_dropped += 1
+            return prefix
+        if self._corrupt_next or (self.corrupt_rate and rng.random() < self.corrupt_rate):
+            self._corrupt_next = max(0, self._corrupt_next - 1)
+            reply = reply[:-1] + bytes((reply[-1] ^ 0x5A,))
+        self.replies_sent += 1
+        return prefix + reply
+
+    def _status(self, servo: EmulatedServo, error: int = 0, data: bytes = b"") -> bytes:
+        error |= self.codec.alert_byte(servo.hardware_error)
+        return self.codec.encode_status(servo.id, error, data)
+
+    def _targets(self, dxl_id: int) -> list[EmulatedServo]:
+        if dxl_id == self.codec.broadcast_id:
+            return [s for s in self.servos.values() if not s.silent]
+        servo = self.servos.get(dxl_id)
+        return [] if servo is None or servo.silent else [servo]
+
+    def _replies(self, servo: EmulatedServo, instruction: int) -> bool:
+        level = servo.get("status_return_level") if "status_return_level" in self.table.items else 2
+        if instruction == Instruction.PING:
+            return True
+        if instruction == Instruction.READ:
+            return level >= 1
+        return level >= 2
+
+    def _handle(self, packet: Packet) -> list[bytes]:
+        codec = self.codec
+        inst = packet.instruction
+        broadcast = packet.id == codec.broadcast_id
+        targets = self._targets(packet.id)
+        if inst == Instruction.PING:
+            return [self._status(s, 0, self._ping_data(s) if codec.version == 2 else b"") for s in targets]
+        if inst == Instruction.SYNC_WRITE or inst == Instruction.BULK_WRITE:
+            if broadcast:
+                self._sync_write(packet.params, bulk=inst == Instruction.BULK_WRITE)
+            return []
+        if inst == Instruction.SYNC_READ and codec.supports_sync_read:
+            return self._sync_read(packet.params) if broadcast else []
+        if inst == Instruction.BULK_READ and codec.supports_sync_read:
+            return self._bulk_read(packet.params) if broadcast else []
+        replies = []
+        for servo in targets:
+            error, data = self._execute(servo, inst, packet.params)
+            if not broadcast and self._replies(servo, inst):
+                replies.append(self._status(servo, error, data))
+        return replies
+
+    def _ping_data(self, servo: EmulatedServo) -> bytes:
+        return servo.get("model_number").to_bytes(2, "little") + bytes((servo.get("firmware_version"),))
+
+    def _execute(self, servo: EmulatedServo, inst: int, params: bytes) -> tuple[int, bytes]:
+        codec = self.codec
+        if inst == Instruction.READ:
+            address, rest = codec.parse_address(params)
+            size, _ = codec.parse_address(rest)
+            if size == 0 or address + size > self.table.size:
+                return codec.error_byte("access"), b""
+            return 0, bytes(servo.memory[address : address + size])
+        if inst == Instruction.WRITE:
+            address, data = codec.parse_address(params)
+            return self._write(servo, address, data), b""
+        if inst == Instruction.REG_WRITE:
+            address, data = codec.parse_address(params)
+            servo.registered.append((address, data))
+            return 0, b""
+        if inst == Instruction.ACTION:
+            error = 0
+            for address, data in servo.registered:
+                error = error or self._write(servo, address, data)
+            servo.registered.clear()
+            return error, b""
+        if inst == Instruction.REBOOT and codec.version == 2:
+            self.set_hardware_error(servo.id, 0)
+            servo.put("torque_enable", 0)
+            servo.put("goal_position", int(round(servo.position)))
+            return 0, b""
+        return codec.error_byte("instruction"), b""
+
+    def _write(self, servo: EmulatedServo, address: int, data: bytes) -> int:
+        """Apply a write; return the error byte (0 when accepted)."""
+        codec = self.codec
+        end = address + len(data)
+        if not data or end > self.table.size:
+            return codec.error_byte("access")
+        torque = servo.torque
+        touched = []
+        for name, item in self.table.items.items():
+            if item.address < end and address < item.address + item.size:
+                if item.address < address or item.address + item.size > end:
+                    return codec.error_byte("length")  # partial write of an item
+                if not item.writable or (item.eeprom and torque and codec.version == 2):
+                    return codec.error_byte("access")
+                touched.append(name)
+        new = bytearray(servo.memory)
+        new[address:end] = data
+        if "goal_position" in touched:
+            goal_item = self.table.item("goal_position")
+            goal = goal_item.decode(new[goal_item.address : goal_item.address + goal_item.size])
+            low, high = self._position_limits(servo)
+            if not low <= goal <= high:
+                return codec.error_byte("limit")
+        if "torque_enable" in touched and new[self.table.item("torque_enable").address] > 1:
+            return codec.error_byte("range")
+        if "torque_enable" in touched and servo.hardware_error:
+            new[self.table.item("torque_enable").address] = 0  # stays off until reboot
+        servo.memory[:] = new
+        self._refresh(servo)
+        if "id" in touched and servo.id != self._key_of(servo):
+            old = self._key_of(servo)
+            self.servos[servo.id] = self.servos.pop(old)
+        return 0
+
+    def _key_of(self, servo: EmulatedServo) -> int:
+        return next(k for k, v in self.servos.items() if v is servo)
+
+    def _position_limits(self, servo: EmulatedServo) -> tuple[int, int]:
+        if "min_position_limit" in self.table.items:
+            return servo.get("min_position_limit"), servo.get("max_position_limit")
+        if "cw_angle_limit" in self.table.items:
+            return servo.get("cw_angle_limit"), servo.get("ccw_angle_limit")
+        return self.table.min_tick, self.table.max_tick
+
+    def _sync_write(self, params: bytes, *, bulk: bool) -> None:
+        codec = self.codec
+        if bulk:
+            i = 0
+            while i + 5 <= len(params):
+                dxl_id = params[i]
+                address = params[i + 1] | (params[i + 2] << 8)
+                size = params[i + 3] | (params[i + 4] << 8)
+                data = params[i + 5 : i + 5 + size]
+                i += 5 + size
+                servo = self.servos.get(dxl_id)
+                if servo is not None and not servo.silent and len(data) == size:
+                    self._write(servo, address, data)
+            return
+        address, rest = codec.parse_address(params)
+        size, rest = codec.parse_address(rest)
+        if size == 0:
+            return
+        for i in range(0, len(rest) - size, size + 1):
+            dxl_id = rest[i]
+            data = rest[i + 1 : i + 1 + size]
+            servo = self.servos.get(dxl_id)
+            if servo is not None and not servo.silent and len(data) == size:
+                self._write(servo, address, data)
+
+    def _sync_read(self, params: bytes) -> list[bytes]:
+        address, rest = self.codec.parse_address(params)
+        size, ids = self.codec.parse_address(rest)
+        replies = []
+        for dxl_id in ids:
+            servo = self.servos.get(dxl_id)
+            if servo is None or servo.silent:
+                continue
+            if size == 0 or address + size > self.table.size:
+                replies.append(self._status(servo, self.codec.error_byte("access")))
+            else:
+                replies.append(self._status(servo, 0, bytes(servo.memory[address : address + size])))
+        return replies
+
+    def _bulk_read(self, params: bytes) -> list[bytes]:
+        replies = []
+        for i in range(0, len(params) - 4, 5):
+            dxl_id = params[i]
+            address = params[i + 1] | (params[i + 2] << 8)
+            size = params[i + 3] | (params[i + 4] << 8)
+            servo = self.servos.get(dxl_id)
+            if servo is None or servo.silent:
+                continue
+            if size == 0 or address + size > self.table.size:
+                replies.append(self._status(servo, self.codec.error_byte("access")))
+            else:
+                replies.append(self._status(servo, 0, bytes(servo.memory[address : address + size])))
+        return replies
+
+
+def _parse_ids(text: str) -> list[int]:
+    try:
+        ids = [int(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"ids must be comma-separated integers, got {text!r}") from None
+    if not ids:
+        raise argparse.ArgumentTypeError("at least one id is needed")
+    return ids
+
+
+def _parse_alert(text: str) -> tuple[int, int]:
+    try:
+        dxl_id, bits = text.split(":")
+        return int(dxl_id), int(bits, 0)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--alert takes ID:BITS (e.g. 3:0x04), got {text!r}") from None
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m hal_fakes.emulators.dynamixel",
+        description="Emulate a bus of Dynamixel servos on a pseudo-terminal; prints the pty path first.",
+    )
+    parser.add_argument("--ids", type=_parse_ids, default=[1, 2, 3, 4, 5], help="servo ids, e.g. 1,2,3,4,5")
+    parser.add_argument("--model", choices=sorted(CONTROL_TABLES), default=X_SERIES.name, help="servo family")
+    parser.add_argument("--model-number", type=int, help="model number reported by PING (default: the family's first)")
+    parser.add_argument("--link", help="also make this path a symlink to the pty (stable across --replug cycles)")
+    parser.add_argument("--drop-rate", type=float, default=0.0, help="probability of losing each reply")
+    parser.add_argument("--corrupt-rate", type=float, default=0.0, help="probability of a bad CRC on each reply")
+    parser.add_argument("--garbage-rate", type=float, default=0.0, help="probability of noise before each reply")
+    parser.add_argument("--alert", type=_parse_alert, action="append", default=[], help="ID:BITS hardware error")
+    parser.add_argument("--seed", type=int, default=0, help="random seed of the fault injection")
+    args = parser.parse_args(argv)
+    for name in ("drop_rate", "corrupt_rate", "garbage_rate"):
+        if not 0.0 <= getattr(args, name) <= 1.0:
+            parser.error(f"--{name.replace('_', '-')} must be in [0, 1]")
+    try:
+        emulator = DynamixelEmulator(
+            args.ids,
+            table=CONTROL_TABLES[args.model],
+            model_number=args.model_number,
+            link=args.link,
+            drop_rate=args.drop_rate,
+            corrupt_rate=args.corrupt_rate,
+            garbage_rate=args.garbage_rate,
+            seed=args.seed,
+        )
+    except (ValueError, OSError) as exc:
+        print(f"dynamixel emulator: {exc}", file=sys.stderr)
+        return 2
+    for dxl_id, bits in args.alert:
+        if dxl_id not in emulator.servos:
+            print(f"dynamixel emulator: --alert names id {dxl_id}, which is not on the bus", file=sys.stderr)
+            emulator.stop()
+            return 2
+        emulator.set_hardware_error(dxl_id, bits)
+    return serve(emulator)
+
+
+def serve(emulator: PtyEmulator) -> int:
+    """Print the path, serve until SIGINT/SIGTERM, clean up."""
+
+    def stop(signum: int, frame: FrameType | None) -> None:
+        emulator._stopping = True
+        emulator._wake()
+
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    print(emulator.path, flush=True)
+    try:
+        emulator.serve_forever()
+    finally:
+        emulator.stop()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,45 @@
+"""Fixtures: emulators served on real ptys in this process, and drivers opened on them."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from drivers.dynamixel.servos import DynamixelParams, DynamixelServos
+from hal_fakes.emulators.dynamixel import DynamixelEmulator
+from mini_hw.clock import SimulatedClock
+
+
+@pytest.fixture
+def emu_clock() -> SimulatedClock:
+    """The emulated servos' clock: motion happens only when a test advances it."""
+    return SimulatedClock()
+
+
+@pytest.fixture
+def dxl_emulator(tmp_path: Path, emu_clock: SimulatedClock) -> Iterator[DynamixelEmulator]:
+    emulator = DynamixelEmulator([1, 2, 3, 4, 5], clock=emu_clock, link=str(tmp_path / "servos"))
+    emulator.start()
+    try:
+        yield emulator
+    finally:
+        emulator.stop()
+        assert emulator.error is None, f"emulator thread failed: {emulator.error!r}"
+
+
+def dxl_params(path: str, **overrides: object) -> DynamixelParams:
+    values: dict[str, object] = {"port": path, "timeout_s": 0.01, "retries": 2, "reconnect_interval_s": 0.0}
+    values.update(overrides)
+    return DynamixelParams(**values)  # type: ignore[arg-type]
+
+
+@pytest.fixture
+def servos(dxl_emulator: DynamixelEmulator) -> Iterator[DynamixelServos]:
+    device = DynamixelServos(dxl_params(dxl_emulator.path), clock=SimulatedClock())
+    device.open()
+    try:
+        yield device
+    finally:
+        device.close()
