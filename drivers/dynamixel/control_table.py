@@ -51,7 +51,7 @@ class ControlTable:
     protocol: int
     """1 or 2: the packet format these servos speak."""
     models: Mapping[int, str]
-    """Model numbers (as PING / address 0 report them) -> model names."""
+    """Model numbers (as PING / address 0 report them) -> model names; the first is the emulator's default."""
     items: Mapping[str, Item]
     size: int
     """Bytes of control-table memory."""
@@ -153,13 +153,13 @@ X_SERIES = ControlTable(
     name="x-series",
     protocol=2,
     models={
-        1000: "XH430-W210",
-        1010: "XH430-W350",
-        1020: "XM430-W350",
-        1030: "XM430-W210",
         1060: "XL430-W250",
         1070: "XC430-W150",
         1080: "XC430-W240",
+        1020: "XM430-W350",
+        1030: "XM430-W210",
+        1000: "XH430-W210",
+        1010: "XH430-W350",
     },
     items=_x_items(),
     size=147,

@@ -260,12 +260,14 @@ class DynamixelServos(Servos):
 
             detail = f"hardware alert: {error_text(error)}"
         err = DynamixelHardwareError(self.name, f"{self.describe_id(dxl_id)}: {detail}", dxl_id, error)
-        self._fault(err)
+        self._fault(err, new_problem=True)
 
-    def _fault(self, err: HalError) -> None:
-        if self._problem != err.message:
-            self._problem = err.message
+    def _fault(self, err: HalError, *, new_problem: bool = False) -> None:
+        """One fault event when the bus goes from working to failing (not one per failed call);
+        ``new_problem`` reports even if it was already failing (a new hardware alert)."""
+        if self._problem is None or new_problem:
             self._report_fault(err)
+        self._problem = err.message
 
     def _recovered(self) -> None:
         if self._problem is not None and not self._alerts:
@@ -357,7 +359,8 @@ class DynamixelServos(Servos):
             self._fault(DeviceOperationError(self.name, detail))
             return DeviceHealth(False, detail)
         self._recovered()
-        return DeviceHealth(True, f"{len(self._ids)} servos answer on {self.params.port}")
+        models = sorted({self.table.model_name(m) or f"model {m}" for m in self.models.values()})
+        return DeviceHealth(True, f"{len(self._ids)} servos answer on {self.params.port} ({', '.join(models)})")
 
     def _hardware_text(self, dxl_id: int, error: int) -> str:
         if self.codec.version == 1:

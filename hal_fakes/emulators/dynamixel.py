@@ -89,10 +89,13 @@ class DynamixelEmulator(PtyEmulator):
         corrupt_rate: float = 0.0,
         garbage_rate: float = 0.0,
         seed: int = 0,
+        baudrate: int | None = 1_000_000,
     ) -> None:
         self.table = table
+        self.baudrate = baudrate
+        """The servos' rate: a client set to another rate gets no answer (None: accept any)."""
         self.codec: Codec = CODECS[table.protocol]
-        self.model_number = model_number if model_number is not None else min(table.models)
+        self.model_number = model_number if model_number is not None else next(iter(table.models))
         self._ids = sorted(set(ids))
         for dxl_id in self._ids:
             if not 0 <= dxl_id <= self.codec.max_id:
@@ -108,6 +111,7 @@ class DynamixelEmulator(PtyEmulator):
         self.packets_received = 0
         self.replies_sent = 0
         self.replies_dropped = 0
+        self.bytes_ignored = 0
         super().__init__(link=link, clock=clock, name="dynamixel-emulator")
         self._parser = self.codec.parser()
         self.servos: dict[int, EmulatedServo] = {}
@@ -192,6 +196,10 @@ class DynamixelEmulator(PtyEmulator):
 
     # -- protocol ---------------------------------------------------------------------------------
     def on_data(self, data: bytes) -> None:
+        client = self.client_baudrate()
+        if self.baudrate is not None and client is not None and client != self.baudrate:
+            self.bytes_ignored += len(data)  # at the wrong rate the servos see only framing errors
+            return
         out = self.process(data)
         if out:
             self.send(out)
@@ -429,13 +437,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--ids", type=_parse_ids, default=[1, 2, 3, 4, 5], help="servo ids, e.g. 1,2,3,4,5")
     parser.add_argument("--model", choices=sorted(CONTROL_TABLES), default=X_SERIES.name, help="servo family")
-    parser.add_argument("--model-number", type=int, help="model number reported by PING (default: the family's first)")
+    parser.add_argument(
+        "--model-number",
+        type=int,
+        help="model number reported by PING (default: the family's first, e.g. 1060 XL430-W250)",
+    )
     parser.add_argument("--link", help="also make this path a symlink to the pty (stable across --replug cycles)")
     parser.add_argument("--drop-rate", type=float, default=0.0, help="probability of losing each reply")
     parser.add_argument("--corrupt-rate", type=float, default=0.0, help="probability of a bad CRC on each reply")
     parser.add_argument("--garbage-rate", type=float, default=0.0, help="probability of noise before each reply")
     parser.add_argument("--alert", type=_parse_alert, action="append", default=[], help="ID:BITS hardware error")
     parser.add_argument("--seed", type=int, default=0, help="random seed of the fault injection")
+    parser.add_argument("--baudrate", type=int, default=1_000_000, help="the servos' baud rate (0: accept any)")
     args = parser.parse_args(argv)
     for name in ("drop_rate", "corrupt_rate", "garbage_rate"):
         if not 0.0 <= getattr(args, name) <= 1.0:
@@ -450,6 +463,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             corrupt_rate=args.corrupt_rate,
             garbage_rate=args.garbage_rate,
             seed=args.seed,
+            baudrate=args.baudrate or None,
         )
     except (ValueError, OSError) as exc:
         print(f"dynamixel emulator: {exc}", file=sys.stderr)

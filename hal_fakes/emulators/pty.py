@@ -20,15 +20,52 @@ import errno
 import os
 import queue
 import select
+import termios
 import threading
 import tty
 from collections.abc import Callable
 from types import TracebackType
-from typing import TypeVar
+from typing import Self, TypeVar
 
 from mini_hw.clock import Clock, MonotonicClock
 
 T = TypeVar("T")
+
+_STANDARD_RATES = (
+    50,
+    75,
+    110,
+    134,
+    150,
+    200,
+    300,
+    600,
+    1200,
+    1800,
+    2400,
+    4800,
+    9600,
+    19200,
+    38400,
+    57600,
+    115200,
+    230400,
+    460800,
+    500000,
+    576000,
+    921600,
+    1000000,
+    1152000,
+    1500000,
+    2000000,
+    2500000,
+    3000000,
+    3500000,
+    4000000,
+)
+_SPEED_OF_CONSTANT: dict[int, int] = {
+    getattr(termios, f"B{rate}"): rate for rate in _STANDARD_RATES if hasattr(termios, f"B{rate}")
+}
 
 
 class PtyEmulator(abc.ABC):
@@ -91,6 +128,21 @@ class PtyEmulator(abc.ABC):
     def plugged(self) -> bool:
         return self._master is not None
 
+    def client_baudrate(self) -> int | None:
+        """The baud rate the client set on its end of the pty (None if not a standard rate).
+
+        A pty carries bytes whatever the rate, but its termios settings are shared by both ends,
+        so an emulator can notice a client configured for the wrong rate and stay deaf to it, as
+        a real device would (it would only see framing errors).
+        """
+        if self._slave is None:
+            return None
+        try:
+            speed = termios.tcgetattr(self._slave)[5]
+        except termios.error:
+            return None
+        return _SPEED_OF_CONSTANT.get(speed)
+
     def unplug(self) -> None:
         """Close the pty as a pulled cable would: clients' reads and writes start failing."""
         self._in_loop(self._unplug)
@@ -109,7 +161,7 @@ class PtyEmulator(abc.ABC):
         """Subclass hook: reset state a power cycle would reset."""
 
     # -- loop ------------------------------------------------------------------------------------
-    def start(self) -> PtyEmulator:
+    def start(self) -> Self:
         """Serve in a daemon thread; returns self."""
         if self._thread is None:
             self._thread = threading.Thread(target=self._serve, name=f"{self.name}-pty", daemon=True)
@@ -225,9 +277,8 @@ class PtyEmulator(abc.ABC):
         """Bytes arrived from the client."""
 
     # -- context manager -------------------------------------------------------------------------
-    def __enter__(self: T) -> T:
-        self.start()  # type: ignore[attr-defined]
-        return self
+    def __enter__(self) -> Self:
+        return self.start()
 
     def __exit__(
         self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None

@@ -29,7 +29,9 @@ def run(args: argparse.Namespace) -> int:
             try:
                 device.open()
                 health = device.health()
-                status = "ok" if health.ok else f"unhealthy: {health.detail}"
+                status = (
+                    (f"ok ({health.detail})" if health.detail else "ok") if health.ok else f"unhealthy: {health.detail}"
+                )
                 failures += 0 if health.ok else 1
             except HalError as exc:
                 status = f"failed: {exc.message}"

@@ -8,7 +8,9 @@ from pathlib import Path
 import pytest
 
 from drivers.dynamixel.servos import DynamixelParams, DynamixelServos
+from drivers.goldelox.eyes import GoldeloxEyes, GoldeloxParams
 from hal_fakes.emulators.dynamixel import DynamixelEmulator
+from hal_fakes.emulators.goldelox import GoldeloxEmulator
 from mini_hw.clock import SimulatedClock
 
 
@@ -38,6 +40,41 @@ def dxl_params(path: str, **overrides: object) -> DynamixelParams:
 @pytest.fixture
 def servos(dxl_emulator: DynamixelEmulator) -> Iterator[DynamixelServos]:
     device = DynamixelServos(dxl_params(dxl_emulator.path), clock=SimulatedClock())
+    device.open()
+    try:
+        yield device
+    finally:
+        device.close()
+
+
+@pytest.fixture
+def eye_emulators(tmp_path: Path) -> Iterator[dict[str, GoldeloxEmulator]]:
+    """Two emulated displays (left, right) on their own ptys, at stable link paths."""
+    emulators = {side: GoldeloxEmulator(link=str(tmp_path / f"eye-{side}")) for side in ("left", "right")}
+    for emulator in emulators.values():
+        emulator.start()
+    try:
+        yield emulators
+    finally:
+        for emulator in emulators.values():
+            emulator.stop()
+            assert emulator.error is None, f"emulator thread failed: {emulator.error!r}"
+
+
+def eye_params(emulators: dict[str, GoldeloxEmulator], **overrides: object) -> GoldeloxParams:
+    values: dict[str, object] = {
+        "left_port": emulators["left"].path,
+        "right_port": emulators["right"].path,
+        "timeout_s": 0.05,
+        "reconnect_interval_s": 0.0,
+    }
+    values.update(overrides)
+    return GoldeloxParams(**values)  # type: ignore[arg-type]
+
+
+@pytest.fixture
+def eyes(eye_emulators: dict[str, GoldeloxEmulator]) -> Iterator[GoldeloxEyes]:
+    device = GoldeloxEyes(eye_params(eye_emulators), clock=SimulatedClock())
     device.open()
     try:
         yield device

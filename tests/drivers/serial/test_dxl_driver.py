@@ -46,7 +46,7 @@ def reg(emulator: DynamixelEmulator, dxl_id: int, item: str, via: DynamixelServo
 
 
 def test_open_reads_models_and_starts_with_torque_on(servos: DynamixelServos, dxl_emulator: DynamixelEmulator) -> None:
-    assert servos.models == dict.fromkeys(servos.joints, 1000)
+    assert servos.models == dict.fromkeys(servos.joints, 1060)
     assert servos.positions() == dict.fromkeys(servos.joints, 0.0)
     assert all(reg(dxl_emulator, i, "torque_enable") == 1 for i in range(1, 6))
     health = servos.health()
@@ -113,7 +113,7 @@ def test_missing_servo_at_open_names_the_joint(tmp_path: Path) -> None:
     with DynamixelEmulator([1, 2, 3, 5], link=str(tmp_path / "bus")) as emulator:
         device = DynamixelServos(dxl_params(emulator.path), clock=SimulatedClock())
         with pytest.raises(
-            DeviceInitError, match=r"'head_pan' \(id 4\).*answer: 1 \(model 1000\), 2 .*5 \(model 1000\)"
+            DeviceInitError, match=r"'head_pan' \(id 4\).*answer: 1 \(model 1060\), 2 .*5 \(model 1060\)"
         ):
             device.open()
         assert not device.is_open

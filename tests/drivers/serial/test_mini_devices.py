@@ -1,0 +1,56 @@
+"""``mini devices`` with the example config pings every servo and queries every display."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from hal_fakes.emulators.dynamixel import DynamixelEmulator
+from hal_fakes.emulators.goldelox import GoldeloxEmulator
+from mini_hw.cli import main
+from mini_hw.config import load_config
+
+CONFIGS = Path(__file__).resolve().parents[3] / "configs"
+
+
+def test_example_configs_are_valid_and_agree() -> None:
+    robot = load_config(CONFIGS / "mini.toml")
+    emulated = load_config(CONFIGS / "mini-emulated.toml")
+    assert robot.devices["servos"].driver == "dynamixel" and robot.devices["eyes"].driver == "goldelox"
+    for kind in ("servos", "eyes"):
+        a, b = robot.devices[kind].params, emulated.devices[kind].params
+        ports = {"port", "left_port", "right_port"}
+        assert {k: v for k, v in vars(a).items() if k not in ports} == {
+            k: v for k, v in vars(b).items() if k not in ports
+        }
+
+
+def test_mini_devices_pings_servos_and_queries_eyes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    data = tomllib.loads((CONFIGS / "mini.toml").read_text())
+    links = {"servos": tmp_path / "servos", "left": tmp_path / "eye-left", "right": tmp_path / "eye-right"}
+    text = (CONFIGS / "mini.toml").read_text()
+    text = text.replace(data["servos"]["port"], str(links["servos"]))
+    text = text.replace(data["eyes"]["left_port"], str(links["left"]))
+    text = text.replace(data["eyes"]["right_port"], str(links["right"]))
+    config = tmp_path / "mini.toml"
+    config.write_text(text)
+    with (
+        DynamixelEmulator([1, 2, 3, 4, 5], link=str(links["servos"])) as servos,
+        GoldeloxEmulator(link=str(links["left"])) as left,
+        GoldeloxEmulator(link=str(links["right"])) as right,
+    ):
+        assert main(["devices", "--config", str(config)]) == 0
+        out = capsys.readouterr().out
+        assert "servos   dynamixel" in out and "5 servos answer" in out and "XL430-W250" in out
+        assert "eyes     goldelox" in out and "left: uOLED-128-G2, right: uOLED-128-G2" in out
+        # every servo was pinged, every display asked its model
+        assert servos.packets_received >= 5
+        for eye in (left, right):
+            assert [e.name for e in eye.executed].count("sys_GetModel") >= 2  # at open and in health()
+        # and torque is off again after the command closed the servos
+        assert all(s.get("torque_enable") == 0 for s in servos.servos.values())
+    with DynamixelEmulator([1, 2, 3, 5], link=str(links["servos"])):
+        assert main(["devices", "--config", str(config)]) == 1
+        assert "'head_pan' (id 4)" in capsys.readouterr().out
