@@ -30,6 +30,17 @@ from drivers.dynamixel.protocol2 import Instruction, Packet, PacketError
 from hal_fakes.emulators.pty import PtyEmulator
 from mini_hw.clock import Clock
 
+_COMMANDS = frozenset(
+    (
+        Instruction.WRITE,
+        Instruction.REG_WRITE,
+        Instruction.ACTION,
+        Instruction.SYNC_WRITE,
+        Instruction.BULK_WRITE,
+        Instruction.REBOOT,
+    )
+)
+
 
 @dataclass
 class EmulatedServo:
@@ -109,6 +120,8 @@ class DynamixelEmulator(PtyEmulator):
         self._corrupt_next = 0
         self._garbage_next = b""
         self.packets_received = 0
+        self.commands_received = 0
+        """Packets that change servo state (WRITE, REG_WRITE, ACTION, SYNC_WRITE, BULK_WRITE, REBOOT)."""
         self.replies_sent = 0
         self.replies_dropped = 0
         self.bytes_ignored = 0
@@ -217,6 +230,8 @@ class DynamixelEmulator(PtyEmulator):
         for packet in packets:
             self._advance()
             self.packets_received += 1
+            if packet.instruction in _COMMANDS:
+                self.commands_received += 1
             try:
                 replies.extend(self._handle(packet))
             except PacketError:
