@@ -119,7 +119,10 @@ class Protocol2(Codec):
         return p2.PacketParser()
 
     def status(self, packet: Packet) -> Status:
-        return p2.as_status(packet)
+        params = packet[2]
+        if packet[1] != Instruction.STATUS or not params:
+            return p2.as_status(packet)  # raises the precise PacketError
+        return Status(packet[0], params[0], params[1:])
 
     def address(self, address: int) -> bytes:
         return bytes((address & 0xFF, (address >> 8) & 0xFF))

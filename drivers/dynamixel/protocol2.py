@@ -18,8 +18,10 @@ overlap itself, :meth:`bytes.replace` stuffs and unstuffs exactly like the SDK's
 from __future__ import annotations
 
 import enum
+import sys
+from array import array
 from collections import deque
-from dataclasses import dataclass
+from typing import NamedTuple
 
 HEADER = b"\xff\xff\xfd\x00"
 _SYNC = b"\xff\xff\xfd"
@@ -89,9 +91,41 @@ CRC_TABLE: tuple[int, ...] = _make_table()
 """The 256-entry table of the SDK's ``updateCRC`` (entry 1 is 0x8005, entry 255 is 0x0202)."""
 
 
-def crc16(data: bytes | bytearray | memoryview, crc: int = 0) -> int:
+_WORD_TABLE: array[int] | None = None
+_WORD_MIN = 16
+
+
+def _word_table() -> array[int]:
+    """A 64 Ki-entry table that advances the CRC by two bytes at a time (built on first use, 128 KiB).
+
+    Indexed by the byte-swapped CRC xor the next two bytes read as a native little-endian word,
+    and holding the byte-swapped result, so the loop needs no shifts: ``s = table[s ^ word]``.
+    """
+    global _WORD_TABLE
+    if _WORD_TABLE is None:
+        t = CRC_TABLE
+        values = []
+        for second in range(256):
+            for first in range(256):
+                crc = ((t[first] << 8) & 0xFFFF) ^ t[(t[first] >> 8) ^ second]
+                values.append(((crc & 0xFF) << 8) | (crc >> 8))
+        _WORD_TABLE = array("H", values)
+    return _WORD_TABLE
+
+
+def crc16(data: bytes | bytearray, crc: int = 0) -> int:
     """CRC-16/0x8005 of ``data``, continuing from ``crc``."""
     table = CRC_TABLE
+    n = len(data)
+    if n >= _WORD_MIN and sys.byteorder == "little":
+        words = _word_table()
+        s = ((crc & 0xFF) << 8) | (crc >> 8)
+        for word in memoryview(data[: n & ~1]).cast("H"):
+            s = words[s ^ word]
+        crc = ((s & 0xFF) << 8) | (s >> 8)
+        if n & 1:
+            crc = ((crc << 8) & 0xFFFF) ^ table[(crc >> 8) ^ data[-1]]
+        return crc
     for byte in data:
         crc = ((crc << 8) & 0xFFFF) ^ table[(crc >> 8) ^ byte]
     return crc
@@ -111,9 +145,11 @@ class PacketError(ValueError):
     """Bytes that are not a valid packet (bad header, length, CRC or content)."""
 
 
-@dataclass(frozen=True, slots=True)
-class Packet:
-    """One decoded packet. For a status packet ``instruction`` is 0x55 and ``params[0]`` is the error."""
+class Packet(NamedTuple):
+    """One decoded packet. For a status packet ``instruction`` is 0x55 and ``params[0]`` is the error.
+
+    (Named tuples rather than frozen dataclasses: they are created for every packet on the hot
+    path and cost a third as much.)"""
 
     id: int
     instruction: int
@@ -124,8 +160,7 @@ class Packet:
         return self.instruction == Instruction.STATUS
 
 
-@dataclass(frozen=True, slots=True)
-class Status:
+class Status(NamedTuple):
     """A status packet: which servo answered, its error byte and its data."""
 
     id: int
@@ -231,47 +266,53 @@ class PacketParser:
         buf = self._buf
         buf += data
         out: list[Packet] = []
+        n = len(buf)
+        pos = 0
+        find = buf.find
+        max_length = self.max_length
         while True:
-            start = buf.find(_SYNC)
+            start = find(_SYNC, pos)
             if start < 0:
                 # Keep a possible partial header ("FF" or "FF FF") at the end.
                 keep = 2 if buf.endswith(b"\xff\xff") else 1 if buf.endswith(b"\xff") else 0
-                drop = len(buf) - keep
-                if drop:
-                    self.discarded += drop
-                    del buf[:drop]
-                return out
-            if start:
-                self.discarded += start
-                del buf[:start]
-            if len(buf) < 7:
-                return out
-            length = buf[5] | (buf[6] << 8)
-            if buf[3] != 0x00 or length < 3 or length > self.max_length:
+                keep = min(keep, n - pos)
+                self.discarded += n - keep - pos
+                pos = n - keep
+                break
+            self.discarded += start - pos
+            pos = start
+            if n - pos < 7:
+                break
+            length = buf[pos + 5] | (buf[pos + 6] << 8)
+            if buf[pos + 3] != 0x00 or length < 3 or length > max_length:
                 self.discarded += 1
-                del buf[:1]
+                pos += 1
                 continue
-            total = 7 + length
-            if len(buf) < total:
+            end = pos + 7 + length
+            if end > n:
                 # A length byte hit by noise can claim more bytes than will ever come. A header
                 # cannot occur inside a stuffed packet, so a complete valid packet starting at a
                 # later header means this frame is corrupt: skip to that packet now.
-                later = buf.find(HEADER, 4)
+                later = find(HEADER, pos + 4)
                 if later > 0 and self._valid_at(later):
-                    self.discarded += later
-                    del buf[:later]
+                    self.discarded += later - pos
+                    pos = later
                     continue
-                return out
-            crc = buf[total - 2] | (buf[total - 1] << 8)
-            if crc16(bytes(buf[: total - 2])) != crc:
+                break
+            if crc16(buf[pos : end - 2]) != buf[end - 2] | (buf[end - 1] << 8):
                 self.crc_errors += 1
-                self.bad_crc_ids.append(buf[4])
+                self.bad_crc_ids.append(buf[pos + 4])
                 self.discarded += 1
-                del buf[:1]
+                pos += 1
                 continue
-            body = unstuff(bytes(buf[7 : total - 2]))
-            out.append(Packet(buf[4], body[0], body[1:]))
-            del buf[:total]
+            body = bytes(buf[pos + 7 : end - 2])
+            if _STUFFED in body:
+                body = body.replace(_STUFFED, _SYNC)
+            out.append(Packet(buf[pos + 4], body[0], body[1:]))
+            pos = end
+        if pos:
+            del buf[:pos]
+        return out
 
     def _valid_at(self, start: int) -> bool:
         """Whether a complete packet with a correct CRC starts at ``start`` of the buffer."""
@@ -282,4 +323,4 @@ class PacketParser:
         end = start + 7 + length
         if length < 3 or length > self.max_length or len(buf) < end:
             return False
-        return crc16(bytes(buf[start : end - 2])) == buf[end - 2] | (buf[end - 1] << 8)
+        return crc16(buf[start : end - 2]) == buf[end - 2] | (buf[end - 1] << 8)

@@ -230,3 +230,12 @@ def test_codecs_interpret_error_bytes() -> None:
     assert "instruction" in c1.command_error(p1.ErrorBit.INSTRUCTION)
     assert c1.sync_write_params(30, 2, {1: b"\x00\x02"}) == H("1E 02 01 00 02")
     assert c2.sync_write_params(116, 4, {1: b"\x00\x02\x00\x00"}) == H("74 00 04 00 01 00 02 00 00")
+
+
+@settings(max_examples=300)
+@given(st.binary(max_size=300), st.integers(0, 0xFFFF))
+def test_two_byte_crc_matches_the_byte_loop(data: bytes, start: int) -> None:
+    expected = start
+    for byte in data:
+        expected = ((expected << 8) & 0xFFFF) ^ p2.CRC_TABLE[(expected >> 8) ^ byte]
+    assert p2.crc16(data, start) == expected
