@@ -174,7 +174,8 @@ def main() -> int:
     parser.add_argument("--eye-rounds", type=int, default=20)
     args = parser.parse_args()
     print(
-        f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()}"
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}, {platform.system()}"
     )
 
     print("\n## packet codec (Protocol 2.0), microseconds per call")
