@@ -23,6 +23,7 @@ import time
 import timeit
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from typing import cast
 
 from drivers.dynamixel import protocol2 as p2
 from drivers.dynamixel.bus import BITS_PER_BYTE
@@ -185,7 +186,7 @@ def main() -> int:
     cycle = bench_cycle(args.cycles)
     times = cycle["bus cycle"]
     assert isinstance(times, list)
-    tx, rx = cycle["bytes"]  # type: ignore[misc]
+    tx, rx = cast(tuple[float, float], cycle["bytes"])
     wire_s = (tx + rx) * BITS_PER_BYTE / BAUD
     delay_s = len(IDS) * 250 * 2e-6  # X-series default Return Delay Time: 250 x 2 us per status
     print(f"\n## servo cycle over the emulator's pty ({args.cycles} cycles, {BAUD} baud configured)")
