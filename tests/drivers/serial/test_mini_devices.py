@@ -54,3 +54,33 @@ def test_mini_devices_pings_servos_and_queries_eyes(tmp_path: Path, capsys: pyte
     with DynamixelEmulator([1, 2, 3, 5], link=str(links["servos"])):
         assert main(["devices", "--config", str(config)]) == 1
         assert "'head_pan' (id 4)" in capsys.readouterr().out
+
+
+def test_robot_with_the_serial_drivers_rests_and_releases_on_close(tmp_path: Path) -> None:
+    from mini_hw.robot import Robot
+
+    links = {"servos": tmp_path / "servos", "left": tmp_path / "eye-left", "right": tmp_path / "eye-right"}
+    data = tomllib.loads((CONFIGS / "mini.toml").read_text())
+    text = (CONFIGS / "mini.toml").read_text()
+    text = text.replace(data["servos"]["port"], str(links["servos"]))
+    text = text.replace(data["eyes"]["left_port"], str(links["left"]))
+    text = text.replace(data["eyes"]["right_port"], str(links["right"]))
+    config = tmp_path / "mini.toml"
+    config.write_text(text)
+    with (
+        DynamixelEmulator([1, 2, 3, 4, 5], link=str(links["servos"])) as bus,
+        GoldeloxEmulator(link=str(links["left"])) as left,
+        GoldeloxEmulator(link=str(links["right"])),
+    ):
+        robot = Robot.from_config(config)
+        robot.open()
+        robot.eyes.show("happy")
+        robot.servos.move({"head_pan": 6.0}, speed_dps=90.0)  # real time: ~70 ms of travel
+        robot.servos.wait_until_still(timeout=2.0)
+        assert robot.servos.positions()["head_pan"] == pytest.approx(6.0, abs=0.1)
+        assert robot.poll_faults() == []
+        robot.close()
+        # Rest pose (0 deg = centre tick) reached, then torque off on every servo.
+        assert bus.call(lambda: bus.servos[4].get("present_position")) == pytest.approx(2048, abs=2)
+        assert bus.call(lambda: [s.get("torque_enable") for s in bus.servos.values()]) == [0] * 5
+        assert left.call(lambda: left.executed[-1].name) != "sys_GetModel"
