@@ -348,3 +348,32 @@ def test_emulator_cli_rejects_bad_arguments() -> None:
         text=True,
     )
     assert result.returncode == 2 and "id 9" in result.stderr
+
+
+def test_a_corrupted_instruction_gets_a_crc_error_status(servos: DynamixelServos) -> None:
+    from drivers.dynamixel import protocol2 as p2
+
+    good = p2.encode_instruction(2, p2.Instruction.PING)
+    bad = good[:-1] + bytes((good[-1] ^ 0xFF,))
+    # The servo answers a frame whose CRC fails with error 3; the bus retries, then reports it.
+    with pytest.raises(DynamixelStatusError, match=r"joint 'left_arm' \(id 2\).*CRC mismatch") as info:
+        servos.bus.transact(bad, [2], 3, instruction="PING")
+    assert info.value.error == 3
+    assert servos.stats.retries == 2  # two more attempts before giving up
+    assert servos.health().ok
+
+
+def test_protocol1_hardware_alert(tmp_path: Path) -> None:
+    from drivers.dynamixel.protocol1 import ErrorBit
+
+    joints = {"base": JointConfig(-90.0, 90.0)}
+    with DynamixelEmulator([1], table=AX_SERIES, link=str(tmp_path / "ax")) as emulator:
+        params = dxl_params(emulator.path, model="ax-series", joints=joints, ids={"base": 1})
+        with DynamixelServos(params) as device:
+            assert isinstance(device, DynamixelServos)
+            emulator.call(lambda: emulator.set_hardware_error(1, ErrorBit.OVERLOAD))
+            device.positions()
+            faults = device.poll_faults()
+            assert len(faults) == 1 and "overload" in str(faults[0].error)
+            health = device.health()
+            assert not health.ok and "overload" in health.detail

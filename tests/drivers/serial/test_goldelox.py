@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import subprocess
 import sys
 from pathlib import Path
@@ -10,7 +11,7 @@ import numpy as np
 import numpy.typing as npt
 import pytest
 import serial
-from hypothesis import given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from drivers.goldelox.commands import ACK, GOLDELOX, NAK, PICASO, rgb565, rgb565_to_rgb
@@ -293,3 +294,21 @@ def test_emulator_cli(tmp_path: Path) -> None:
 
 def test_errors_are_hal_errors() -> None:
     assert issubclass(DisplayNakError, HalError)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(noise=st.binary(min_size=1, max_size=12), nak=st.booleans())
+def test_noise_from_a_display_never_escapes_as_a_foreign_exception(
+    eyes: GoldeloxEyes, eye_emulators: dict[str, GoldeloxEmulator], noise: bytes, nak: bool
+) -> None:
+    left = eye_emulators["left"]
+
+    def inject() -> None:
+        left.inject_garbage(noise)
+        left.nak_next(int(nak))
+
+    left.call(inject)
+    with contextlib.suppress(HalError):
+        eyes.show("blink", "left")
+    eyes.show("open", "left")  # stale bytes flushed: the next clean command works
+    assert np.array_equal(screen(left), expected_screen(expression_shapes(Expression.OPEN, "left")))
