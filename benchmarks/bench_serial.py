@@ -137,13 +137,35 @@ def bench_cycle(cycles: int) -> dict[str, object]:
     return out
 
 
-def bench_eyes(rounds: int) -> dict[str, tuple[float, int]]:
+def bench_paced(cycles: int, return_delay_us: int | None) -> tuple[list[float], float]:
+    """The bus cycle against an emulator that delays replies by their wire time and return delay."""
+    args = ["--ids", ",".join(map(str, IDS)), "--pace", "--baudrate", str(BAUD)]
+    with emulator("hal_fakes.emulators.dynamixel", *args) as path:
+        params = DynamixelParams(port=path, baudrate=BAUD, timeout_s=0.05, return_delay_us=return_delay_us)
+        servos = DynamixelServos(params)
+        servos.open()
+        bus = servos.bus
+        goal = servos.table.item("goal_position")
+        present = servos.table.item("present_position")
+        times = []
+        for k in range(cycles):
+            t = time.perf_counter()
+            bus.sync_write(goal.address, goal.size, {i: goal.encode(2048 + (k % 50)) for i in IDS})
+            bus.sync_read(present.address, present.size, IDS)
+            times.append(time.perf_counter() - t)
+        retries = bus.stats.retries
+        servos.close()
+    return times, retries
+
+
+def bench_eyes(rounds: int, *, pace: bool = False, run_baudrate: int | None = None) -> dict[str, tuple[float, int]]:
     results: dict[str, tuple[float, int]] = {}
+    args = ["--pace", "--baudrate", "9600"] if pace else ["--baudrate", "0"]
     with (
-        emulator("hal_fakes.emulators.goldelox", "--baudrate", "0") as left,
-        emulator("hal_fakes.emulators.goldelox", "--baudrate", "0") as right,
+        emulator("hal_fakes.emulators.goldelox", *args) as left,
+        emulator("hal_fakes.emulators.goldelox", *args) as right,
     ):
-        eyes = GoldeloxEyes(GoldeloxParams(left_port=left, right_port=right))
+        eyes = GoldeloxEyes(GoldeloxParams(left_port=left, right_port=right, run_baudrate=run_baudrate))
         eyes.open()
         display = eyes.display("left")
         for expression in Expression:
@@ -208,6 +230,21 @@ def main() -> int:
         f"{cycle['hal bytes']:.0f} bytes per cycle"
     )
     print(f"  retries during the run: {cycle['retries']}")
+
+    print("\n## servo cycle against the paced emulator (replies delayed by wire time + return delay)")
+    for delay in (None, 0):
+        paced, retries = bench_paced(max(500, args.cycles // 3), delay)
+        label = "factory return delay (500 us)" if delay is None else "return_delay_us = 0"
+        print(
+            f"  {label:30} median {statistics.median(paced) * 1e3:.3f} ms, p99 {percentile(paced, 0.99) * 1e3:.3f} ms "
+            f"-> {1 / statistics.mean(paced):.0f} Hz (retries {retries})"
+        )
+
+    print("\n## eyes against paced emulators (real cable timing), median per expression on one eye")
+    for rate in (None, 115200):
+        label = "9600 baud" if rate is None else f"{rate} baud"
+        paced_eyes = bench_eyes(3, pace=True, run_baudrate=rate)
+        print(f"  {label:12} " + ", ".join(f"{n} {m * 1e3:.1f} ms" for n, (m, _) in paced_eyes.items()))
 
     print("\n## eyes: one expression on one eye over the emulator's pty")
     for name, (median, sent) in bench_eyes(args.eye_rounds).items():

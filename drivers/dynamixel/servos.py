@@ -67,6 +67,9 @@ class DynamixelParams(ServoParams):
     """After a disconnection, the least time between two attempts to reopen the port."""
     check_model: bool = True
     """Refuse to open if a servo reports a model number the control table does not list."""
+    return_delay_us: int | None = None
+    """Program every servo's Return Delay Time (0-508 us, even) at open; None leaves it. The X
+    series ships with 500 us, which alone caps a 5-servo sync-read cycle near 260 Hz at 1 Mbps."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -102,6 +105,12 @@ class DynamixelParams(ServoParams):
             raise ValueError(f"retries must be in 0-10, got {self.retries}")
         if self.reconnect_interval_s < 0:
             raise ValueError(f"reconnect_interval_s must be >= 0, got {self.reconnect_interval_s}")
+        if self.return_delay_us is not None and not (
+            0 <= self.return_delay_us <= 508 and self.return_delay_us % 2 == 0
+        ):
+            raise ValueError(
+                f"return_delay_us must be an even number of microseconds in 0-508, got {self.return_delay_us}"
+            )
         for joint, cfg in self.joints.items():
             for limit in (cfg.min_deg, cfg.max_deg):
                 ticks = _joint_to_ticks(table, self.offsets_deg.get(joint, 0.0), self.directions.get(joint, 1), limit)
@@ -186,6 +195,8 @@ class DynamixelServos(Servos):
         try:
             self._identify()
             self._torque = {}
+            if self.params.return_delay_us is not None:
+                self._program_return_delay(self.params.return_delay_us)
             self._hold_and_enable(list(self._ids))
         except HalError as exc:
             bus.close()
@@ -230,6 +241,19 @@ class DynamixelServos(Servos):
                         f"{self.table.name!r} control table does not list (known: {known}); set check_model = false "
                         "to accept it",
                     )
+
+    def _program_return_delay(self, microseconds: int) -> None:
+        """Write Return Delay Time (2 us units) where it differs; it is EEPROM, so torque goes off first."""
+        if "return_delay_time" not in self.table.items:
+            return
+        item = self.table.item("return_delay_time")
+        wanted = microseconds // 2
+        current = self._read_all("return_delay_time", list(self._ids))
+        stale = [j for j, value in current.items() if value != wanted]
+        if stale:
+            self._write_torque(stale, False)
+            for joint in stale:
+                self.bus.write(self._ids[joint], item.address, item.encode(wanted))
 
     def _close(self) -> None:
         bus = self._bus

@@ -213,32 +213,46 @@ class DynamixelEmulator(PtyEmulator):
         if self.baudrate is not None and client is not None and client != self.baudrate:
             self.bytes_ignored += len(data)  # at the wrong rate the servos see only framing errors
             return
-        out = self.process(data)
-        if out:
-            self.send(out)
+        if not self.pace_baudrate:
+            out = self.process(data)
+            if out:
+                self.send(out)
+            return
+        received_at = self.arrival_time(len(data))
+        for dxl_id, reply in self._process(data):
+            servo = self.servos.get(dxl_id)
+            delay = 0.0
+            if servo is not None and "return_delay_time" in self.table.items:
+                delay = servo.get("return_delay_time") * 2e-6  # 2 us per unit
+            self.send_paced(reply, received_at=received_at, delay=delay)
 
     def process(self, data: bytes) -> bytes:
         """Feed received bytes; return the bytes the bus sends back (usable without a pty)."""
+        return b"".join(reply for _, reply in self._process(data))
+
+    def _process(self, data: bytes) -> list[tuple[int, bytes]]:
+        """The replies to ``data``: (id of the answering servo, bytes), in wire order."""
         packets = self._parser.feed(data)
-        replies: list[bytes] = []
+        replies: list[tuple[int, bytes]] = []
         bad_crc = getattr(self._parser, "bad_crc_ids", None)
         while bad_crc:
             dxl_id = bad_crc.popleft()
             servo = self.servos.get(dxl_id)
             if servo is not None and not servo.silent:
-                replies.append(self._status(servo, self.codec.error_byte("crc")))
+                replies.append((dxl_id, self._status(servo, self.codec.error_byte("crc"))))
         for packet in packets:
             self._advance()
             self.packets_received += 1
             if packet.instruction in _COMMANDS:
                 self.commands_received += 1
             try:
-                replies.extend(self._handle(packet))
+                replies.extend((r[4] if self.codec.version == 2 else r[2], r) for r in self._handle(packet))
             except PacketError:
                 servo = self.servos.get(packet.id)
                 if servo is not None and not servo.silent:
-                    replies.append(self._status(servo, self.codec.error_byte("length")))
-        return b"".join(self._deliver(r) for r in replies)
+                    replies.append((packet.id, self._status(servo, self.codec.error_byte("length"))))
+        delivered = [(dxl_id, self._deliver(reply)) for dxl_id, reply in replies]
+        return [(dxl_id, out) for dxl_id, out in delivered if out]
 
     def _deliver(self, reply: bytes) -> bytes:
         rng = self._rng
@@ -464,6 +478,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--alert", type=_parse_alert, action="append", default=[], help="ID:BITS hardware error")
     parser.add_argument("--seed", type=int, default=0, help="random seed of the fault injection")
     parser.add_argument("--baudrate", type=int, default=1_000_000, help="the servos' baud rate (0: accept any)")
+    parser.add_argument(
+        "--pace",
+        action="store_true",
+        help="delay replies by their wire time at --baudrate and each servo's return delay, as on a real bus",
+    )
     args = parser.parse_args(argv)
     for name in ("drop_rate", "corrupt_rate", "garbage_rate"):
         if not 0.0 <= getattr(args, name) <= 1.0:
@@ -483,6 +502,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, OSError) as exc:
         print(f"dynamixel emulator: {exc}", file=sys.stderr)
         return 2
+    if args.pace:
+        if not args.baudrate:
+            parser.error("--pace needs a --baudrate")
+        emulator.pace_baudrate = args.baudrate
     for dxl_id, bits in args.alert:
         if dxl_id not in emulator.servos:
             print(f"dynamixel emulator: --alert names id {dxl_id}, which is not on the bus", file=sys.stderr)

@@ -105,6 +105,7 @@ class GoldeloxEmulator(PtyEmulator):
     def on_data(self, data: bytes) -> None:
         if self.silent:
             return
+        received_at = self.arrival_time(len(data))
         self._buf += data
         out = bytearray()
         while len(self._buf) >= 2:
@@ -142,7 +143,9 @@ class GoldeloxEmulator(PtyEmulator):
         if out:
             if self._garbage:
                 out[:0], self._garbage = self._garbage, b""
-            self.send(bytes(out))
+            if self.pace_baudrate:
+                self.pace_baudrate = self.baudrate or self.pace_baudrate  # follows setbaudWait
+            self.send_paced(bytes(out), received_at=received_at)
 
     def _rate_ok(self) -> bool:
         client = self.client_baudrate()
@@ -260,7 +263,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--model", default="uOLED-128-G2", help="what sys_GetModel answers")
     parser.add_argument("--commands", choices=sorted(COMMAND_SETS), default="goldelox", help="command set")
     parser.add_argument("--baudrate", type=int, default=9600, help="power-on baud rate (0: accept any)")
+    parser.add_argument("--pace", action="store_true", help="delay answers by their wire time, as on a real cable")
     args = parser.parse_args(argv)
+    if args.pace and not args.baudrate:
+        parser.error("--pace needs a --baudrate")
     if args.baudrate and args.baudrate not in COMMAND_SETS[args.commands].baud_divisors:
         parser.error(f"--baudrate {args.baudrate} is not a rate the display supports")
     try:
@@ -270,6 +276,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         print(f"goldelox emulator: {exc}", file=sys.stderr)
         return 2
+    if args.pace:
+        emulator.pace_baudrate = args.baudrate
     return serve(emulator)
 
 

@@ -23,6 +23,7 @@ import select
 import termios
 import threading
 import tty
+from collections import deque
 from collections.abc import Callable
 from types import TracebackType
 from typing import Self, TypeVar
@@ -87,6 +88,11 @@ class PtyEmulator(abc.ABC):
         self._closed = False
         self.bytes_in = 0
         self.bytes_out = 0
+        self.pace_baudrate: int | None = None
+        """When set, replies are delayed by their wire time at this rate (see :meth:`send_paced`)."""
+        self._outbox: deque[tuple[float, bytes]] = deque()
+        self._wire_free_at = 0.0
+        self._rx_free_at = 0.0
         self.error: BaseException | None = None
         """An exception that ended the loop thread, if any (tests assert it stays None)."""
         self._plug()
@@ -106,6 +112,7 @@ class PtyEmulator(abc.ABC):
             os.replace(tmp, self.link)
 
     def _unplug(self) -> None:
+        self._outbox.clear()
         for fd in (self._master, self._slave):
             if fd is not None:
                 with contextlib.suppress(OSError):
@@ -224,7 +231,13 @@ class PtyEmulator(abc.ABC):
         try:
             while not self._stopping:
                 fds = [self._wake_r] if self._master is None else [self._wake_r, self._master]
-                ready, _, _ = select.select(fds, [], [], self.idle_timeout())
+                timeout = self.idle_timeout()
+                if self._outbox:
+                    due = max(0.0, self._outbox[0][0] - self.clock.now())
+                    timeout = due if timeout is None else min(timeout, due)
+                ready, _, _ = select.select(fds, [], [], timeout)
+                if self._outbox:
+                    self._flush_outbox()
                 if not ready:
                     self.on_idle()
                     continue
@@ -258,6 +271,45 @@ class PtyEmulator(abc.ABC):
 
     def on_idle(self) -> None:
         """Subclass hook, called when :meth:`idle_timeout` expires without input."""
+
+    # -- wire pacing ----------------------------------------------------------------------------
+    def wire_time(self, n_bytes: int) -> float:
+        """Seconds ``n_bytes`` take on a real wire at :attr:`pace_baudrate` (8N1)."""
+        return 0.0 if not self.pace_baudrate else n_bytes * 10 / self.pace_baudrate
+
+    def arrival_time(self, n_bytes: int) -> float:
+        """When ``n_bytes`` just read would have finished arriving over a real wire (host to device).
+
+        Bytes queue behind earlier ones still "on the wire", so a packet sent right after another
+        (a SYNC_WRITE then a SYNC_READ) arrives only after both crossed it.
+        """
+        now = self.clock.now()
+        if not self.pace_baudrate:
+            return now
+        self._rx_free_at = max(now, self._rx_free_at) + self.wire_time(n_bytes)
+        return self._rx_free_at
+
+    def send_paced(self, data: bytes, *, received_at: float, delay: float = 0.0) -> None:
+        """Send ``data`` when a real device would have finished sending it.
+
+        Without :attr:`pace_baudrate` this is :meth:`send`. With it, the bytes leave once the
+        request (received at ``received_at``) would have arrived, the device waited ``delay``
+        (its return delay) after the wire was free, and the reply itself crossed the wire, so a
+        client sees real-bus latencies on a pty. The waiting is a ``select`` timeout on the
+        emulator's clock (use a real clock with pacing).
+        """
+        if not self.pace_baudrate:
+            self.send(data)
+            return
+        start = max(received_at, self._wire_free_at) + delay
+        done = start + self.wire_time(len(data))
+        self._wire_free_at = done
+        self._outbox.append((done, data))
+
+    def _flush_outbox(self) -> None:
+        now = self.clock.now()
+        while self._outbox and self._outbox[0][0] <= now:
+            self.send(self._outbox.popleft()[1])
 
     def send(self, data: bytes) -> None:
         """Write bytes to the client. Bytes that do not fit the pty's buffer are lost, as on a wire."""

@@ -377,3 +377,33 @@ def test_protocol1_hardware_alert(tmp_path: Path) -> None:
             assert len(faults) == 1 and "overload" in str(faults[0].error)
             health = device.health()
             assert not health.ok and "overload" in health.detail
+
+
+def test_paced_emulator_models_the_wire_and_the_return_delay() -> None:
+    from drivers.dynamixel import protocol2 as p2
+
+    clock = SimulatedClock(10.0)
+    emulator = DynamixelEmulator([1, 2, 3], clock=clock, baudrate=None)
+    try:
+        emulator.pace_baudrate = 1_000_000
+        emulator.call(lambda: emulator.servos[2].put("return_delay_time", 0))
+        request = p2.encode_instruction(0xFE, p2.Instruction.SYNC_READ, bytes((132, 0, 4, 0, 1, 2, 3)))
+        emulator.on_data(request)  # not started: nothing is sent, the replies wait in the outbox
+        times = [t for t, _ in emulator._outbox]
+        arrived = 10.0 + len(request) * 10e-6
+        status = 15 * 10e-6  # a 15-byte status packet at 1 Mbps
+        assert times == pytest.approx(
+            [arrived + 500e-6 + status, arrived + 500e-6 + 2 * status, arrived + 2 * 500e-6 + 3 * status]
+        )
+    finally:
+        emulator.stop()
+
+
+def test_return_delay_is_programmed_at_open(dxl_emulator: DynamixelEmulator) -> None:
+    assert reg(dxl_emulator, 1, "return_delay_time") == 250
+    with DynamixelServos(dxl_params(dxl_emulator.path, return_delay_us=0)) as device:
+        assert isinstance(device, DynamixelServos)
+        assert all(reg(dxl_emulator, i, "return_delay_time") == 0 for i in range(1, 6))
+        assert all(reg(dxl_emulator, i, "torque_enable") == 1 for i in range(1, 6))
+    with pytest.raises(ValueError, match="even number"):
+        dxl_params(dxl_emulator.path, return_delay_us=3)
