@@ -367,6 +367,10 @@ class DynamixelEmulator(PtyEmulator):
                 return codec.error_byte("limit")
         if "torque_enable" in touched and new[self.table.item("torque_enable").address] > 1:
             return codec.error_byte("range")
+        if "id" in touched:
+            new_id = new[self.table.item("id").address]
+            if new_id > codec.max_id or (new_id != servo.id and new_id in self.servos):
+                return codec.error_byte("range")  # would put two servos on one id
         if "torque_enable" in touched and servo.hardware_error:
             new[self.table.item("torque_enable").address] = 0  # stays off until reboot
         servo.memory[:] = new

@@ -239,3 +239,33 @@ def test_two_byte_crc_matches_the_byte_loop(data: bytes, start: int) -> None:
     for byte in data:
         expected = ((expected << 8) & 0xFFFF) ^ p2.CRC_TABLE[(expected >> 8) ^ byte]
     assert p2.crc16(data, start) == expected
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.sampled_from([1, 2, 3, 0xFE, 9]),
+            st.sampled_from([int(i) for i in Instruction] + [0x00, 0x7F, 0xFF]),
+            st.binary(max_size=24),
+        ),
+        min_size=1,
+        max_size=6,
+    ),
+    st.binary(max_size=16),
+)
+def test_emulator_survives_any_valid_frame(frames: list[tuple[int, int, bytes]], noise: bytes) -> None:
+    from hal_fakes.emulators.dynamixel import DynamixelEmulator
+    from mini_hw.clock import SimulatedClock
+
+    emulator = DynamixelEmulator([1, 2, 3], clock=SimulatedClock(), baudrate=None)
+    try:
+        stream = noise + b"".join(p2.encode_instruction(i, inst, params) for i, inst, params in frames)
+        replies = p2.PacketParser().feed(emulator.process(stream))
+        assert all(r.instruction == Instruction.STATUS for r in replies)
+        assert {r.id for r in replies} <= {1, 2, 3}
+        # the bus still works afterwards
+        ping = emulator.process(p2.encode_instruction(0xFE, Instruction.PING))
+        assert len(p2.PacketParser().feed(ping)) == len(emulator.servos)
+    finally:
+        emulator.stop()
