@@ -220,8 +220,13 @@ class DynamixelServos(Servos):
             except DynamixelTimeoutError:
                 missing.append(joint)
         if missing:
+            # Protocol 2.0 scans the whole bus with one broadcast PING; 1.0 must PING one id at a
+            # time, so it only looks a little beyond the configured ids.
+            candidates = (
+                None if self.codec.version == 2 else range(min(self.codec.max_id, max(self._ids.values()) + 8) + 1)
+            )
             try:
-                found = bus.scan()
+                found = bus.scan(candidates)
             except HalError:
                 found = {}
             seen = ", ".join(f"{i} (model {m})" for i, m in found.items()) or "none"

@@ -407,3 +407,13 @@ def test_return_delay_is_programmed_at_open(dxl_emulator: DynamixelEmulator) -> 
         assert all(reg(dxl_emulator, i, "torque_enable") == 1 for i in range(1, 6))
     with pytest.raises(ValueError, match="even number"):
         dxl_params(dxl_emulator.path, return_delay_us=3)
+
+
+def test_protocol1_missing_servo_is_named_with_the_ids_that_answer(tmp_path: Path) -> None:
+    joints = {"base": JointConfig(-90.0, 90.0), "head_pan": JointConfig(-60.0, 60.0)}
+    with DynamixelEmulator([1, 6], table=AX_SERIES, link=str(tmp_path / "ax")) as emulator:
+        params = dxl_params(emulator.path, model="ax-series", joints=joints, ids={"base": 1, "head_pan": 4})
+        with pytest.raises(
+            DeviceInitError, match=r"'head_pan' \(id 4\).*protocol 1\); ids that answer: 1 \(model 12\), 6"
+        ):
+            DynamixelServos(params).open()
