@@ -18,16 +18,14 @@ from __future__ import annotations
 
 import argparse
 import random
-import signal
 import sys
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from types import FrameType
 
 from drivers.dynamixel.codec import CODECS, Codec
 from drivers.dynamixel.control_table import CONTROL_TABLES, X_SERIES, ControlTable
 from drivers.dynamixel.protocol2 import Instruction, Packet, PacketError
-from hal_fakes.emulators.pty import PtyEmulator
+from hal_fakes.emulators.pty import PtyEmulator, serve_cli
 from mini_hw.clock import Clock
 
 _COMMANDS = frozenset(
@@ -516,24 +514,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             emulator.stop()
             return 2
         emulator.set_hardware_error(dxl_id, bits)
-    return serve(emulator)
-
-
-def serve(emulator: PtyEmulator) -> int:
-    """Print the path, serve until SIGINT/SIGTERM, clean up."""
-
-    def stop(signum: int, frame: FrameType | None) -> None:
-        emulator._stopping = True
-        emulator._wake()
-
-    signal.signal(signal.SIGTERM, stop)
-    signal.signal(signal.SIGINT, stop)
-    print(emulator.path, flush=True)
-    try:
-        emulator.serve_forever()
-    finally:
-        emulator.stop()
-    return 0
+    return serve_cli(emulator)
 
 
 if __name__ == "__main__":

@@ -24,7 +24,8 @@ import numpy as np
 import numpy.typing as npt
 
 from drivers.goldelox.commands import ACK, COMMAND_SETS, GOLDELOX, NAK, Command, CommandSet
-from hal_fakes.emulators.pty import PtyEmulator
+from drivers.goldelox.display import SETBAUD_ACK_DELAY_S
+from hal_fakes.emulators.pty import PtyEmulator, serve_cli
 from mini_hw.clock import Clock
 
 
@@ -65,6 +66,7 @@ class GoldeloxEmulator(PtyEmulator):
         self._buf = bytearray()
         self._nak_next = 0
         self._garbage = b""
+        self._extra_delay = 0.0
         self.silent = False
         """When True the display ignores everything (hung, or powered off)."""
         self.executed: list[Executed] = []
@@ -107,6 +109,7 @@ class GoldeloxEmulator(PtyEmulator):
             return
         received_at = self.arrival_time(len(data))
         self._buf += data
+        self._extra_delay = 0.0
         out = bytearray()
         while len(self._buf) >= 2:
             word = (self._buf[0] << 8) | self._buf[1]
@@ -145,7 +148,7 @@ class GoldeloxEmulator(PtyEmulator):
                 out[:0], self._garbage = self._garbage, b""
             if self.pace_baudrate:
                 self.pace_baudrate = self.baudrate or self.pace_baudrate  # follows setbaudWait
-            self.send_paced(bytes(out), received_at=received_at)
+            self.send_paced(bytes(out), received_at=received_at, delay=self._extra_delay)
 
     def _rate_ok(self) -> bool:
         client = self.client_baudrate()
@@ -189,6 +192,7 @@ class GoldeloxEmulator(PtyEmulator):
                 self.naks += 1
                 return bytes((NAK,))
             self.baudrate = rate if self.baudrate is not None else None
+            self._extra_delay = SETBAUD_ACK_DELAY_S  # the ACK comes ~100 ms later, at the new rate
         elif name == "putstr":
             self.text.append(text)
         if command.reply == "word":
@@ -253,8 +257,6 @@ class GoldeloxEmulator(PtyEmulator):
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from hal_fakes.emulators.dynamixel import serve
-
     parser = argparse.ArgumentParser(
         prog="python -m hal_fakes.emulators.goldelox",
         description="Emulate one 4D Systems display on a pseudo-terminal; prints the pty path first.",
@@ -278,7 +280,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     if args.pace:
         emulator.pace_baudrate = args.baudrate
-    return serve(emulator)
+    return serve_cli(emulator)
 
 
 if __name__ == "__main__":

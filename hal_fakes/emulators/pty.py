@@ -20,12 +20,13 @@ import errno
 import os
 import queue
 import select
+import signal
 import termios
 import threading
 import tty
 from collections import deque
 from collections.abc import Callable
-from types import TracebackType
+from types import FrameType, TracebackType
 from typing import Self, TypeVar
 
 from mini_hw.clock import Clock, MonotonicClock
@@ -343,3 +344,20 @@ class PtyEmulator(abc.ABC):
                 self.stop()
         except Exception:
             pass
+
+
+def serve_cli(emulator: PtyEmulator) -> int:
+    """Print the path, serve until SIGINT/SIGTERM, clean up."""
+
+    def stop(signum: int, frame: FrameType | None) -> None:
+        emulator._stopping = True
+        emulator._wake()
+
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    print(emulator.path, flush=True)
+    try:
+        emulator.serve_forever()
+    finally:
+        emulator.stop()
+    return 0
