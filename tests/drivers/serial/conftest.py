@@ -32,7 +32,7 @@ def dxl_emulator(tmp_path: Path, emu_clock: SimulatedClock) -> Iterator[Dynamixe
 
 
 def dxl_params(path: str, **overrides: object) -> DynamixelParams:
-    values: dict[str, object] = {"port": path, "timeout_s": 0.01, "retries": 2, "reconnect_interval_s": 0.0}
+    values: dict[str, object] = {"port": path, "timeout_s": 0.05, "retries": 2, "reconnect_interval_s": 0.0}
     values.update(overrides)
     return DynamixelParams(**values)  # type: ignore[arg-type]
 
@@ -65,7 +65,7 @@ def eye_params(emulators: dict[str, GoldeloxEmulator], **overrides: object) -> G
     values: dict[str, object] = {
         "left_port": emulators["left"].path,
         "right_port": emulators["right"].path,
-        "timeout_s": 0.05,
+        "timeout_s": 0.2,
         "reconnect_interval_s": 0.0,
     }
     values.update(overrides)

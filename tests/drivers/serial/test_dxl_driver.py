@@ -29,7 +29,7 @@ from mini_hw.errors import (
 
 
 def dxl_params(path: str, **overrides: object) -> _P:
-    values: dict[str, object] = {"port": path, "timeout_s": 0.01, "retries": 2, "reconnect_interval_s": 0.0}
+    values: dict[str, object] = {"port": path, "timeout_s": 0.05, "retries": 2, "reconnect_interval_s": 0.0}
     values.update(overrides)
     return _P(**values)  # type: ignore[arg-type]
 

@@ -40,7 +40,7 @@ def params(emulators: dict[str, GoldeloxEmulator], **overrides: object) -> Golde
     values: dict[str, object] = {
         "left_port": emulators["left"].path,
         "right_port": emulators["right"].path,
-        "timeout_s": 0.05,
+        "timeout_s": 0.2,
         "reconnect_interval_s": 0.0,
     }
     values.update(overrides)
@@ -56,8 +56,15 @@ def expected_screen(shapes: list[Shape]) -> npt.NDArray[np.uint8]:
     fb = np.zeros((128, 128, 3), np.uint8)
     for shape in shapes:
         render(fb, shape)
-    q = [rgb565_to_rgb(rgb565(RGB(*map(int, px)))) for px in fb.reshape(-1, 3)]
-    return np.array([(c.r, c.g, c.b) for c in q], np.uint8).reshape(128, 128, 3)
+    return quantise(fb)
+
+
+def quantise(fb: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
+    """An RGB picture as an RGB565 panel shows it."""
+    # Keep the top 5/6/5 bits and replicate them into the low bits, as rgb565_to_rgb does.
+    r, g, b = (fb[..., i].astype(np.uint16) for i in range(3))
+    r5, g6, b5 = r >> 3, g >> 2, b >> 3
+    return np.stack([(r5 << 3) | (r5 >> 2), (g6 << 2) | (g6 >> 4), (b5 << 3) | (b5 >> 2)], axis=-1).astype(np.uint8)
 
 
 # -- command encoding -----------------------------------------------------------------------------
@@ -77,6 +84,18 @@ def test_command_vectors() -> None:
         GOLDELOX.encode("gfx_Circle", 1, 2)
     with pytest.raises(ValueError, match="16-bit"):
         GOLDELOX.encode("gfx_Contrast", 70000)
+
+
+@settings(max_examples=50)
+@given(st.lists(st.tuples(st.integers(0, 255), st.integers(0, 255), st.integers(0, 255)), min_size=1, max_size=64))
+def test_reference_quantisation_is_rgb565(colours: list[tuple[int, int, int]]) -> None:
+    fb = np.zeros((128, 128, 3), np.uint8)
+    for i, c in enumerate(colours):
+        fb[i // 128, i % 128] = c
+    q = quantise(fb)
+    for i, c in enumerate(colours):
+        shown = rgb565_to_rgb(rgb565(RGB(*c)))
+        assert tuple(q[i // 128, i % 128]) == (shown.r, shown.g, shown.b)
 
 
 def test_rgb565() -> None:

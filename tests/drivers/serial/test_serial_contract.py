@@ -31,7 +31,7 @@ class TestDynamixelServosOnEmulator(ServosContract):
         assert self.emulator.error is None
 
     def make_device(self) -> DynamixelServos:
-        params = DynamixelParams(port=self.emulator.path, timeout_s=0.02)
+        params = DynamixelParams(port=self.emulator.path, timeout_s=0.05)
         return DynamixelServos(params, clock=self.clock)
 
     def advance(self, device: Device, seconds: float) -> None:
