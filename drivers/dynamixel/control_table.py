@@ -160,6 +160,9 @@ X_SERIES = ControlTable(
         1030: "XM430-W210",
         1000: "XH430-W210",
         1010: "XH430-W350",
+        1120: "XM540-W270",
+        1190: "XL330-M077",
+        1200: "XL330-M288",
     },
     items=_x_items(),
     size=147,
@@ -180,7 +183,11 @@ X_SERIES = ControlTable(
     },
     max_speed_dps=265 * 0.229 * 6.0,
 )
-"""ROBOTIS X series (XL430, XC430, XM430, XH430) in Protocol 2.0, 4096 ticks per turn."""
+"""ROBOTIS X series (XL430, XC430, XM430, XH430, XM540, XL330) in Protocol 2.0, 4096 ticks per turn.
+
+The items used by the driver sit at the same addresses on all of them; velocity limits and
+unit details differ slightly (the XL330's velocity limit is higher): the table's
+``max_speed_dps`` is the XL430's, used only by the emulator."""
 
 
 AX_SERIES = ControlTable(
