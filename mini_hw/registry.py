@@ -29,8 +29,14 @@ BUILTIN_DRIVERS: dict[str, dict[str, str]] = {
         "silero": "drivers.audio.microphone:SileroVoiceActivity",
     },
     "leds": {"fake": "hal_fakes.leds:FakeLeds", "bodyboard": "drivers.bodyboard.leds:CanLeds"},
-    "eyes": {"fake": "hal_fakes.eyes:FakeEyes"},
-    "servos": {"fake": "hal_fakes.servos:FakeServos"},
+    "eyes": {
+        "fake": "hal_fakes.eyes:FakeEyes",
+        "goldelox": "drivers.goldelox.eyes:GoldeloxEyes",
+    },
+    "servos": {
+        "fake": "hal_fakes.servos:FakeServos",
+        "dynamixel": "drivers.dynamixel.servos:DynamixelServos",
+    },
     "tablet": {"fake": "hal_fakes.tablet:FakeTablet"},
     "speaker": {"fake": "hal_fakes.speaker:FakeSpeaker", "espeak": "drivers.speaker.espeak:EspeakSpeaker"},
 }
