@@ -116,10 +116,13 @@ class SimParams:
 
     profile: str = "student"
     profiles: dict[str, UserProfile] = field(default_factory=builtin_profiles)
+    """User profiles by name; the ones given are added to (or replace) the built-in ones."""
     room_distance_m: float = 2.5
     seated_distance_m: float = 0.5
 
     def __post_init__(self) -> None:
+        merged = {**builtin_profiles(), **self.profiles}
+        object.__setattr__(self, "profiles", merged)
         if self.profile not in self.profiles:
             raise ValueError(f"profile {self.profile!r} is not defined (profiles: {', '.join(self.profiles)})")
         if not 0 < self.seated_distance_m < self.room_distance_m:

@@ -152,11 +152,13 @@ def test_config_sets_the_parameters(tmp_path: Path) -> None:
     cfg.write_text(
         "[dms.learning]\ngamma = 0.5\n\n[[dms.phases]]\nname = 'only'\nduration_min = 2\nalpha = 0.3\n"
         "temperature = 10\n\n[dms.behaviours.sleep]\nmax_s = 30\n\n[sim]\nprofile = 'never_plays'\n"
+        "\n[sim.profiles.shy]\nanswer_call_p = 0.3\nwalk_s = [1.0, 2.0]\n"
     )  # fmt: skip
     c = load_config(cfg)
     params, sim = c.section("dms", DmsParams), c.section("sim", SimParams)
     assert params.learning.gamma == 0.5 and params.behaviours.sleep.max_s == 30.0
     assert [p.name for p in params.phases] == ["only"] and sim.profile == "never_plays"
+    assert set(sim.profiles) == {"student", "never_plays", "shy"} and sim.profiles["shy"].walk_s == (1.0, 2.0)
     assert params.drives[0].maximum == 90.0  # untouched defaults stay the paper's
     s = Simulation(params, sim, seed=0)
     try:
