@@ -81,6 +81,8 @@ class UserProfile:
     """Otherwise, when not playing, a move on the user's own initiative this often on average."""
     linger_s: Range = (5.0, 30.0)
     """After a game, the user stays seated at least this long."""
+    leave_after_game_p: float = 0.0
+    """Probability that the user gets up and goes away (out of sight) after the linger time of a game."""
     touch_mean_s: float = 600.0
     """While seated, a touch on the robot's head this often on average (0: never)."""
     speech_mean_s: float = 300.0
@@ -89,7 +91,7 @@ class UserProfile:
     start: Place = "away"
 
     def __post_init__(self) -> None:
-        for name in ("answer_call_p", "play_p", "correct_p"):
+        for name in ("answer_call_p", "play_p", "correct_p", "leave_after_game_p"):
             _check_p(name, getattr(self, name))
         for name in ("call_reaction_s", "walk_s", "sit_s", "answer_s", "linger_s", "speech_s"):
             _check_range(name, getattr(self, name))
@@ -243,6 +245,8 @@ class SimulatedUser:
                 self._answer = None
                 self._linger_until = now + self._uniform(self.profile.linger_s)
                 self.log.append((now, "game over"))
+                if self.rng.random() < self.profile.leave_after_game_p:
+                    self._pending_go = (self._linger_until, "away")
             return
         if not self._playing:
             if self.place != "seated" or self._route:

@@ -125,3 +125,14 @@ def test_device_errors_do_not_break_the_user(fake_robot: Robot, sim_clock: Simul
     fake_robot.tablet.close()  # the answer will hit a closed device
     live(user, sim_clock, 15)
     assert user.errors >= 1 and user.place == "seated"
+
+
+def test_leaves_after_a_game_when_told_to(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
+    user = SimulatedUser(
+        fake_robot, quiet(start="seated", play_p=1.0, leave_after_game_p=1.0, linger_s=(2.0, 2.0)), seed=2
+    )
+    fake_robot.tablet.show_question("2 + 2?", ("3", "4"), correct=1)
+    live(user, sim_clock, 12)
+    fake_robot.tablet.show_text("Thanks!")
+    places = live(user, sim_clock, 30)
+    assert places[0] == "seated" and places[-1] == "away"
