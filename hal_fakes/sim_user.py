@@ -245,7 +245,7 @@ class SimulatedUser:
                 self._answer = None
                 self._linger_until = now + self._uniform(self.profile.linger_s)
                 self.log.append((now, "game over"))
-                if self.rng.random() < self.profile.leave_after_game_p:
+                if self.profile.leave_after_game_p > 0 and self.rng.random() < self.profile.leave_after_game_p:
                     self._pending_go = (self._linger_until, "away")
             return
         if not self._playing:
