@@ -136,7 +136,13 @@ def _run_one(args: argparse.Namespace, params: Any, sim: Any, out: Path, seed: i
                                 policies=book, trace=trace,
                                 perception_params=_perception_params(args.config, args.perception))  # fmt: skip
         try:
-            progress = _progress(args, label, simulation.loop.learning.schedule.total_s)
+            schedule = simulation.loop.learning.schedule
+            if schedule.finished:
+                raise ValueError(
+                    f"user {simulation.user_id!r} in {args.db} has already run every phase "
+                    "(use another --user, or a fresh --db)"
+                )
+            progress = _progress(args, label, schedule.total_s)
             result = simulation.run(progress=progress)
             progress.close()
         finally:

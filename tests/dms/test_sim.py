@@ -212,3 +212,13 @@ def test_no_progress_bar_when_not_a_tty(tmp_path: Path, capsys: pytest.CaptureFi
     cfg.write_text("[[dms.phases]]\nname = 'e'\nduration_min = 2\nalpha = 0.5\ntemperature = 100\n")
     assert main(["sim", "paper", "--config", str(cfg), "--out", str(tmp_path / "o"), "--no-plot"]) == 0
     assert capsys.readouterr().err == ""  # stderr is not a terminal under pytest
+
+
+def test_a_finished_user_is_not_rerun(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    cfg = tmp_path / "one.toml"
+    cfg.write_text("[[dms.phases]]\nname = 'e'\nduration_min = 1\nalpha = 0.5\ntemperature = 100\n")
+    args = ["sim", "paper", "--config", str(cfg), "--db", str(tmp_path / "f.sqlite"), "--quiet", "--no-plot"]
+    assert main([*args, "--out", str(tmp_path / "a")]) == 0
+    capsys.readouterr()
+    assert main([*args, "--out", str(tmp_path / "b")]) == 2
+    assert "already run every phase" in capsys.readouterr().err
