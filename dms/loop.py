@@ -22,6 +22,7 @@ fails is ended (``aborted``) and the next decision is taken as usual.
 
 from __future__ import annotations
 
+import logging
 import random
 from collections import deque
 from collections.abc import Callable
@@ -35,6 +36,9 @@ from dms.policy import DEFAULT_USER, PolicyBook, UserLearning
 from dms.user_position import UserPosition, UserPositionSource
 from mini_hw.errors import HalError
 from mini_hw.robot import Robot
+
+log = logging.getLogger(__name__)
+"""Decisions at DEBUG, absorbed device errors at WARNING."""
 
 
 class Tick:
@@ -330,6 +334,7 @@ class DmsLoop:
     def _absorb(self, exc: HalError) -> None:
         self.fault_count += 1
         self.faults.append(exc)
+        log.warning("device error absorbed by the decision loop: %s", exc)
 
     def _make(self, action: str) -> Behaviour:
         b = self.params.behaviours
@@ -426,6 +431,12 @@ class DmsLoop:
         learning.decisions += 1
         if phase.alpha > 0:
             q_after = learning.table.update(state, behaviour.action, reward, next_state, phase.alpha)
+        if log.isEnabledFor(logging.DEBUG):
+            log.debug(
+                "t=%.1f user=%s %s in (%s, %s) ended (%s): reward %.2f, next (%s, %s), Q=%s",
+                ctx.now, learning.user_id, behaviour.action, state[0], state[1], behaviour.reason or "done",
+                reward, next_state[0] or "none", next_state[1], "-" if q_after is None else f"{q_after:.2f}",
+            )  # fmt: skip
         if self.on_decision is not None:
             self.on_decision(
                 Decision(

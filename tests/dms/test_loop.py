@@ -247,3 +247,19 @@ def test_dms_run_rejects_bad_arguments(capsys: pytest.CaptureFixture[str]) -> No
     assert main(["dms", "run", "--duration", "-3"]) == 2
     assert "--duration" in capsys.readouterr().err
     assert main(["dms", "run", "--save-every", "0"]) == 2
+
+
+def test_decisions_and_faults_are_logged(
+    fake_robot: Robot, sim_clock: SimulatedClock, caplog: pytest.LogCaptureFixture
+) -> None:
+    import logging
+
+    loop = make_loop(fake_robot, StaticScene(), innate(("relax", "absent", "sleep")))
+    loop.set_phase(PhaseParams("learn", 10.0, 0.5, 0.1))
+    with caplog.at_level(logging.DEBUG, logger="dms.loop"):
+        run(loop, sim_clock, 140)
+        fake_robot.touch.inject_fault("timeout")  # type: ignore[attr-defined]
+        run(loop, sim_clock, 1)
+    messages = [r.getMessage() for r in caplog.records]
+    assert any("sleep in (relax, absent) ended" in m for m in messages)
+    assert any(r.levelno == logging.WARNING and "touch" in r.getMessage() for r in caplog.records)
