@@ -266,7 +266,11 @@ class Simulation:
             n += 1
             if progress is not None and n % 60 == 0:
                 progress.update(now - start_t + tick_s, rec.phase)
-            clock.advance(tick_s)
+            # The next tick at start + n * tick_s, even if perception waited on the clock for a
+            # camera frame during this one (so the trace keeps one row per tick period).
+            next_t = start_t + n * tick_s
+            if clock.now() < next_t:
+                clock.set(next_t)
         loop.sync()
         if progress is not None:
             progress.update(total, "done")
