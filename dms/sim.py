@@ -304,7 +304,8 @@ def row_format(n_drives: int) -> str:
     return "%.0f,%s," + "%.3f," * (2 * n_drives) + "%s,%s,%s,%.3f\n"
 
 
-def _row(rec: Tick, fmt: str | None = None) -> str:
+def trace_row(rec: Tick, fmt: str | None = None) -> str:
+    """One line of trace.csv for ``rec`` (what :meth:`Simulation.run` writes, for your own loops)."""
     fmt = fmt if fmt is not None else row_format(len(rec.drives))
     return fmt % (
         rec.t, rec.phase, *rec.drives, *rec.motivations, rec.dominant or "none", rec.position.value,

@@ -168,10 +168,15 @@ def test_config_sets_the_parameters(tmp_path: Path) -> None:
     assert r.simulated_s == 120 and r.profile == "never_plays"
 
 
-def test_trace_header_follows_the_drives() -> None:
+def test_trace_header_and_row() -> None:
+    from dms.loop import Tick
     from dms.params import DmsParams
+    from dms.sim import trace_row
+    from dms.user_position import UserPosition
 
     assert ",".join(trace_header(DmsParams())) == TRACE_COLUMNS
+    rec = Tick(12.0, "exploration_1", (21.5, 3.25), (26.5, 0.0), "social", UserPosition.FAR, None, 86.97)
+    assert trace_row(rec) == "12,exploration_1,21.500,3.250,26.500,0.000,social,far,none,86.970\n"
 
 
 def test_seed_parsing_and_evaluation() -> None:
