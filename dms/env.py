@@ -22,6 +22,7 @@ When Gymnasium is installed, ``observation_space`` and ``action_space`` are
 
 from __future__ import annotations
 
+import operator
 import random
 from dataclasses import dataclass
 from typing import Any
@@ -140,10 +141,14 @@ class MiniDmsEnv:
         loop = self._require_loop()
         if self._done or loop.pending is None:
             raise RuntimeError("the episode is over: call reset()")
-        if not isinstance(action, int) or not 0 <= int(action) < len(ACTION_NAMES):
-            raise ValueError(f"action must be an int in [0, {len(ACTION_NAMES)}), got {action!r}")
+        try:
+            index = operator.index(action)  # int, numpy integers (gymnasium's sample()), not floats
+        except TypeError:
+            raise ValueError(f"action must be an integer in [0, {len(ACTION_NAMES)}), got {action!r}") from None
+        if not 0 <= index < len(ACTION_NAMES):
+            raise ValueError(f"action must be an integer in [0, {len(ACTION_NAMES)}), got {action!r}")
         wb0 = self._wellbeing()
-        loop.act(ACTION_NAMES[int(action)])
+        loop.act(ACTION_NAMES[index])
         truncated = self._run_to_decision()
         reward = self._wellbeing() - wb0
         self._done = truncated

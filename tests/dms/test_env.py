@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import random
 
+import numpy as np
 import pytest
 
 from dms.env import MiniDmsEnv
@@ -74,3 +75,27 @@ def test_play_game_when_near_satiates_interaction() -> None:
             rewards.append(r)
     assert rewards and max(rewards) > 10.0
     env.close()
+
+
+def test_with_gymnasium_spaces() -> None:
+    gymnasium = pytest.importorskip("gymnasium")
+    env = MiniDmsEnv(episode_s=600.0)
+    assert isinstance(env.action_space, gymnasium.spaces.Discrete) and env.action_space.n == 3
+    obs, info = env.reset(seed=2)
+    assert env.observation_space.contains(obs)
+    env.action_space.seed(0)
+    truncated = False
+    while not truncated:
+        action = env.action_space.sample(mask=np.array(info["action_mask"], dtype=np.int8))
+        obs, _, _, truncated, info = env.step(action)  # a numpy integer
+        assert env.observation_space.contains(obs)
+    env.close()
+
+
+def test_stand_in_space_without_gymnasium() -> None:
+    from dms.env import DiscreteSpace
+
+    space = DiscreteSpace(3)
+    space.seed(1)
+    assert all(space.contains(space.sample()) for _ in range(20))
+    assert not space.contains(3) and not space.contains(True) and not space.contains(1.0)
