@@ -159,10 +159,19 @@ def test_segments_agree_with_the_truth_on_the_10ms_grid(utterances: list[Int16Ar
     assert scores.recall >= 0.95 and scores.precision >= 0.7
 
 
-@needs_silero
-def test_silero_model_comes_from_the_installed_wheel() -> None:
+SILERO_ONNX_SHA256 = "1a153a22f4509e292a94e67d6f9b85e8deb25b4988682b7e174c65279d8788e3"
+
+
+def test_silero_model_is_the_copy_shipped_with_mini_hw() -> None:
+    import hashlib
+
+    from drivers.audio.vad import BUNDLED_MODELS
+
     path = silero_model_path()
-    assert path.name == "silero_vad.onnx" and "silero_vad" in path.parts
+    assert path == BUNDLED_MODELS / "silero_vad.onnx"
+    # The unchanged file of the silero-vad 6.2.3 wheel (see drivers/audio/data/SOURCE.txt).
+    assert path.stat().st_size == 2327524
+    assert hashlib.sha256(path.read_bytes()).hexdigest() == SILERO_ONNX_SHA256
 
 
 @needs_silero
