@@ -144,7 +144,9 @@ class Servos(Device):
     ) -> None:
         """Start moving the given joints; returns at once (see :meth:`is_moving`)."""
         self._require_open()
-        plan = plan_move(self.name, self.joints, self.positions(), targets, speed_dps, duration_s)
+        # Present positions matter only for timed moves; skipping the read saves a bus round trip.
+        current = self.positions() if duration_s is not None else {}
+        plan = plan_move(self.name, self.joints, current, targets, speed_dps, duration_s)
         self._move(plan)
 
     def positions(self) -> dict[str, float]:

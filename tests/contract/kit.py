@@ -22,6 +22,7 @@ from mini_hw.devices import (
     Line,
     Rectangle,
     Servos,
+    Shape,
     Speaker,
     Tablet,
     TabletEventKind,
@@ -267,7 +268,12 @@ class EyesContract(DeviceContract):
 
     def test_draw_shapes(self, device: Eyes) -> None:
         white = RGB(255, 255, 255)
-        shapes = [Clear(), Circle(64, 64, 20, white), Rectangle(0, 0, 10, 10, white), Line(0, 127, 127, 0, white)]
+        shapes: list[Shape] = [
+            Clear(),
+            Circle(64, 64, 20, white),
+            Rectangle(0, 0, 10, 10, white),
+            Line(0, 127, 127, 0, white),
+        ]
         device.draw("right", shapes)
         assert device.expression("right") is None
 

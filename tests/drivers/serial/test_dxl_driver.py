@@ -58,9 +58,9 @@ def test_move_sends_goal_and_speed_in_one_sync_write(
 ) -> None:
     before = servos.stats.tx_bytes
     servos.move({"base": 30.0, "head_pan": -20.0}, speed_dps=30.0)
-    # The HAL's move() reads the present positions first (one SYNC_READ of 5 ids: 19 bytes), then
-    # one SYNC_WRITE: header 7 + inst 1 + addr/len 4 + 2 x (id + 4 speed + 4 goal) + CRC 2.
-    assert servos.stats.tx_bytes - before == 19 + (7 + 1 + 4 + 2 * 9 + 2)
+    # A move at a given speed needs no position read: exactly one SYNC_WRITE,
+    # header 7 + inst 1 + addr/len 4 + 2 x (id + 4 speed + 4 goal) + CRC 2.
+    assert servos.stats.tx_bytes - before == 7 + 1 + 4 + 2 * 9 + 2
     assert reg(dxl_emulator, 1, "goal_position", servos) == 2048 + round(30 * TPD)
     assert reg(dxl_emulator, 4, "goal_position") == 2048 - round(20 * TPD)
     assert reg(dxl_emulator, 1, "profile_velocity") == round(30 / X_SERIES.speed_unit_dps)
