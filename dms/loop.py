@@ -190,7 +190,11 @@ class DmsLoop:
         dt = 0.0 if self._last_t is None else now - self._last_t
         self._last_t = now
         touched, speech = self._read_events()
-        position = self.source.read_position(now)
+        try:
+            position = self.source.read_position(now)
+        except HalError as exc:  # perception's device failed: keep the last known position
+            self._absorb(exc)
+            position = self.position
         self.position = position
         user_present = position is not UserPosition.ABSENT
 

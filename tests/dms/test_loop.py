@@ -263,3 +263,23 @@ def test_decisions_and_faults_are_logged(
     messages = [r.getMessage() for r in caplog.records]
     assert any("sleep in (relax, absent) ended" in m for m in messages)
     assert any(r.levelno == logging.WARNING and "touch" in r.getMessage() for r in caplog.records)
+
+
+def test_a_failing_position_source_keeps_the_last_position(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
+    from mini_hw.errors import DeviceTimeoutError
+
+    class Flaky:
+        def __init__(self) -> None:
+            self.fail = False
+
+        def read_position(self, now: float) -> UserPosition:
+            if self.fail:
+                raise DeviceTimeoutError("camera", "no frame")
+            return UserPosition.FAR
+
+    source = Flaky()
+    loop = DmsLoop(fake_robot, source, DmsParams(), rng=random.Random(0))
+    run(loop, sim_clock, 3)
+    source.fail = True
+    ticks = run(loop, sim_clock, 3)
+    assert all(t.position is UserPosition.FAR for t in ticks) and loop.fault_count == 3
