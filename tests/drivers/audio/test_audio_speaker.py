@@ -208,6 +208,8 @@ def test_a_new_request_interrupts_the_current_one(make: Callable[..., EspeakSpea
     dev.say("segunda frase")
     wait_until(lambda: pidfile.exists() and pidfile.read_text().strip() != "")
     wait_until(lambda: not alive(first), what="the first player to be killed")
+    # The history entry is written by the worker right after it spawned the player: wait for it.
+    wait_until(lambda: len(dev.history) == 2, what="the second request in the history")
     assert [h[2] for h in dev.history] == ["primera frase", "segunda frase"]
     assert dev.is_busy
 
