@@ -56,11 +56,16 @@ class EmptyRoom:
         table = np.where((table > 0) & (table <= info.depth_range_mm[1]), table, 0.0)
         self._table = np.broadcast_to(table, (dh, dw)).copy()
         cw, ch = info.color_size
-        yy, xx = np.mgrid[0:ch, 0:cw]
-        wall = 150 + 40 * np.sin(xx / 37.0) * np.cos(yy / 53.0)
-        color = np.stack([wall * 0.9, wall * 0.95, wall], axis=-1)
+        # Open grids and float32 keep the one-off cost of the texture small (no full-size index arrays).
+        yy, xx = np.ogrid[0:ch, 0:cw]
+        wall = 150 + 40 * np.sin(xx / np.float32(37.0)).astype(np.float32) * np.cos(yy / np.float32(53.0)).astype(
+            np.float32
+        )
+        color = np.empty((ch, cw, 3), np.uint8)
+        for channel, factor in enumerate((0.9, 0.95, 1.0)):
+            color[..., channel] = np.clip(wall * factor, 0, 255).astype(np.uint8)
         color[int(ch * 0.7) :] = (60, 90, 120)  # the table top
-        self._color = np.clip(color, 0, 255).astype(np.uint8)
+        self._color = color
 
     def __call__(self, timestamp: float, frame_number: int) -> FrameArrays:
         valid = self._table > 0
@@ -80,7 +85,7 @@ class FakeCamera(FakeDevice, Camera):
     def __init__(self, params: FakeCameraParams | None = None, **kwargs: object) -> None:
         super().__init__(params, **kwargs)  # type: ignore[arg-type]
         self._info = CameraInfo(fps=self.params.fps)
-        self._source: FrameSource = EmptyRoom(self._info, self.params.seed)
+        self._source: FrameSource | None = None  # the empty room, built on first use
         self._pushed: deque[FrameArrays] = deque()
 
     @property
@@ -131,7 +136,12 @@ class FakeCamera(FakeDevice, Camera):
             index = self._last_index + 1
         self._last_index = index
         timestamp = self._t0 + index * period
-        color, depth, confidence = self._pushed.popleft() if self._pushed else self._source(timestamp, index)
+        if self._pushed:
+            color, depth, confidence = self._pushed.popleft()
+        else:
+            if self._source is None:
+                self._source = EmptyRoom(self._info, self.params.seed)
+            color, depth, confidence = self._source(timestamp, index)
         frame = RGBDFrame(color, depth, confidence, timestamp, index)
         self._last_frame = frame
         self.commands.record(self.clock.now(), "read", frame_number=index)

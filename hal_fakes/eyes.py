@@ -58,11 +58,20 @@ class FakeEyes(FakeDevice, Eyes):
     def _open(self) -> None:
         super()._open()
         self._framebuffers = {side: np.zeros((SCREEN_SIZE, SCREEN_SIZE, 3), np.uint8) for side in EYE_SIDES}
+        self._expression_cache: dict[tuple[Expression, EyeSide], npt.NDArray[np.uint8]] = {}
 
     def _show(self, eye: EyeSide, expression: Expression) -> None:
         self._record("show", eye=eye, expression=expression)
-        for shape in expression_shapes(expression, eye):
-            render(self._framebuffers[eye], shape)
+        # Every expression starts with a clear, so its picture does not depend on what was shown
+        # before: render it once per eye and copy it afterwards (simulations switch often).
+        key = (expression, eye)
+        picture = self._expression_cache.get(key)
+        if picture is None:
+            picture = np.zeros((SCREEN_SIZE, SCREEN_SIZE, 3), np.uint8)
+            for shape in expression_shapes(expression, eye):
+                render(picture, shape)
+            self._expression_cache[key] = picture
+        self._framebuffers[eye][:] = picture
 
     def _draw(self, eye: EyeSide, shapes: list[Shape]) -> None:
         self._record("draw", eye=eye, shapes=list(shapes))
