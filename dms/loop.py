@@ -195,6 +195,7 @@ class DmsLoop:
         except HalError as exc:  # perception's device failed: keep the last known position
             self._absorb(exc)
             position = self.position
+        previous_position = self.position
         self.position = position
         user_present = position is not UserPosition.ABSENT
 
@@ -225,7 +226,9 @@ class DmsLoop:
             and state is not None
             and (
                 (self._interrupt_dominant and dominant != state[0])
-                or (position.value != state[1] and position.value in self._interrupt_positions)
+                # A change into sitting / standing up since the previous tick (not since the
+                # decision: a second "standing up" during the same action is a change too).
+                or (position is not previous_position and position.value in self._interrupt_positions)
             )
         ):
             self.behaviour.reason = "the state changed"

@@ -283,3 +283,31 @@ def test_a_failing_position_source_keeps_the_last_position(fake_robot: Robot, si
     source.fail = True
     ticks = run(loop, sim_clock, 3)
     assert all(t.position is UserPosition.FAR for t in ticks) and loop.fault_count == 3
+
+
+def test_the_robot_reacts_each_time_the_user_stands_up(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
+    """A second "standing up" during an action chosen while the user was standing up is a change
+    too: the robot decides again (the decision's own position is no reason to ignore it)."""
+    scene = StaticScene(SceneState.near())
+    decisions: list[Decision] = []
+    params = innate(*(("relax", p, "sleep") for p in ("sitting", "near", "standing_up")))
+    loop = make_loop(fake_robot, scene, params, on_decision=decisions.append)
+    loop.drives[1].set(50.0, 0.0)
+    run(loop, sim_clock, 12)  # sitting, then near after the 10 s confirmation
+    assert loop.position is UserPosition.NEAR
+    scene.state = SceneState.far()
+    run(loop, sim_clock, 2)  # stands up: the first sleep is interrupted, a new one starts
+    assert loop.position is UserPosition.STANDING_UP
+    assert decisions[-1].reason == "the state changed"
+    second = loop.behaviour
+    assert second is not None and second.action == "sleep"
+    scene.state = SceneState.near()
+    run(loop, sim_clock, 12)  # back at the table: the transition resolves to near
+    assert loop.position is UserPosition.NEAR and loop.behaviour is second
+    n = len(decisions)
+    scene.state = SceneState.far()
+    run(loop, sim_clock, 2)  # stands up again, 14 s into the second sleep
+    assert loop.position is UserPosition.STANDING_UP
+    assert len(decisions) == n + 1 and decisions[-1].reason == "the state changed"
+    assert decisions[-1].state == ("relax", "standing_up") and decisions[-1].t_end - decisions[-1].t_start < 30
+    assert loop.behaviour is not second
