@@ -22,7 +22,7 @@ from dms.params import DriveParams
 class Drive:
     """The state of one drive: its value and until when it holds at 0 after a satiation."""
 
-    __slots__ = ("params", "value", "hold_until", "_rise", "_fall", "_max", "_sat")
+    __slots__ = ("params", "value", "hold_until", "_rise", "_fall", "_max", "_sat", "_anchor", "_falling", "_last_t")
 
     def __init__(self, params: DriveParams, start: float = 0.0) -> None:
         self.params = params
@@ -32,6 +32,12 @@ class Drive:
         self._sat = params.satisfaction_s
         self.value = params.initial
         self.hold_until = start + params.satisfaction_s if (params.start_satiated and params.initial == 0) else start
+        # The value and time at which the current uninterrupted rise (or fall) began: values are
+        # computed from there (``v0 + rate * elapsed``), not by adding ``rate * dt`` every tick,
+        # so 100 ticks of 0.2 give exactly 20.0 and a level is reached on the tick it should be.
+        self._anchor: tuple[float, float] | None = (self.value, start)
+        self._falling = False
+        self._last_t = start
 
     def advance(self, now: float, dt: float, lowering: bool = False) -> float:
         """Integrate the interval ``(now - dt, now]``; ``lowering``: the action that lowers it ran.
@@ -40,19 +46,25 @@ class Drive:
         """
         if dt <= 0:
             return self.value
+        begin = now - dt
+        anchor = self._anchor
+        if anchor is None or lowering != self._falling or abs(begin - self._last_t) > 1e-9:
+            # A new stretch (the action started or stopped, a restored state, or a gap).
+            anchor = self._anchor = (self.value, begin)
+            self._falling = lowering
+        self._last_t = now
+        v0, t0 = anchor
         if lowering:
-            value = self.value - self._fall * dt
+            value = v0 - self._fall * (now - t0)
             if value <= 0.0:
                 value = 0.0
                 # Held at 0 by the action until ``now``: the satisfaction time counts from there.
                 self.hold_until = now + self._sat
             self.value = value
             return value
-        start = now - dt
-        if self.hold_until > start:
-            start = self.hold_until
+        start = t0 if t0 > self.hold_until else self.hold_until
         if now > start:
-            value = self.value + self._rise * (now - start)
+            value = v0 + self._rise * (now - start)
             self.value = value if value < self._max else self._max
         return self.value
 
@@ -60,6 +72,9 @@ class Drive:
         """Set to 0 (an action satiated it); it holds there for its satisfaction time."""
         self.value = 0.0
         self.hold_until = now + self._sat
+        self._anchor = (0.0, now)
+        self._falling = False
+        self._last_t = now
 
     def set(self, value: float, hold_until: float) -> None:
         """Restore a saved state."""
@@ -67,6 +82,7 @@ class Drive:
             raise ValueError(f"drive {self.params.name!r}: value {value} outside [0, {self._max}]")
         self.value = float(value)
         self.hold_until = float(hold_until)
+        self._anchor = None
 
     def __repr__(self) -> str:
         return f"Drive({self.params.name}={self.value:.2f}, hold_until={self.hold_until:.1f})"

@@ -76,6 +76,30 @@ def test_rest_falls_three_times_faster_while_sleeping() -> None:
     assert d.value == pytest.approx(0.8)
 
 
+def test_levels_are_reached_on_the_tick_the_rates_say() -> None:
+    """Ticked once a second, Interaction is exactly 20 (its activation level) 100 s after its
+    satisfaction time, not 20 - 4e-14 (which delays the Social motivation by one tick after
+    every game); Rest ticked through a nap and a rise has no drift either."""
+    d = Drive(INTERACTION, 0.0)
+    for t in range(1, 160):
+        d.advance(float(t), 1.0)
+        assert d.value < 20.0
+    d.advance(160.0, 1.0)
+    assert d.value == 20.0 and motivation_intensity(d.value, 20.0, 5.0) == 25.0
+    d.satiate(600.0)
+    for t in range(601, 761):
+        d.advance(float(t), 1.0)
+    assert d.value == 20.0
+    r = Drive(REST, 0.0)
+    r.set(50.0, 0.0)
+    for t in range(1, 61):
+        r.advance(float(t), 1.0, lowering=True)
+    assert r.value == pytest.approx(50.0 - 28.8, abs=1e-12)
+    for t in range(61, 301):  # 240 s of rise: +38.4
+        r.advance(float(t), 1.0)
+    assert r.value == pytest.approx(50.0 - 28.8 + 38.4, abs=1e-12)
+
+
 @settings(max_examples=60, deadline=None)
 @given(drive_params(), st.lists(st.tuples(time_steps, st.booleans()), max_size=30))
 def test_drive_stays_in_range(params, steps) -> None:  # type: ignore[no-untyped-def]
