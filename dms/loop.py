@@ -145,6 +145,9 @@ class DmsLoop:
         self._decision_wb = 0.0
         self._decision_t = 0.0
         self._idle = False
+        self._wait_action: str | None = None
+        """With ``no_dominant = "wait"``: the action whose transition waits for the next decision."""
+        self._wait_info: tuple[bool, str] = (False, "")
         self._learning: UserLearning = self.policies.get(user_id)
         self._learner = Learner(self._learning.table, self.rng)
         self.external_decisions = external_decisions
@@ -169,6 +172,7 @@ class DmsLoop:
         self._learner = Learner(self._learning.table, self.rng)
         self._decision_state = None  # an action chosen for someone else teaches this user nothing
         self._idle = False
+        self._wait_action = None
 
     @property
     def learning(self) -> UserLearning:
@@ -294,6 +298,7 @@ class DmsLoop:
     def stop(self) -> None:
         """Stop the running behaviour (it teaches nothing) and leave the robot in its neutral look."""
         self._idle = False
+        self._wait_action = None
         self._decision_state = None
         behaviour = self.behaviour
         if behaviour is None:
@@ -395,20 +400,28 @@ class DmsLoop:
     def _end_idle(self, now: float, dominant: str, position: UserPosition, values: list[float]) -> None:
         """A motivation became dominant after a time without one: learn the value of idling."""
         state = self._decision_state
+        action = self._wait_action if self._wait_action is not None else IDLE
+        completed, reason = self._wait_info if self._wait_action is not None else (True, "")
         self._idle = False
+        self._wait_action = None
         self._decision_state = None
         if state is None:
             return
         reward = (self._ideal - sum(values)) - self._decision_wb
         phase = self.phase
         q_after: float | None = None
+        if action != IDLE:
+            self._learning.decisions += 1
         if phase.alpha > 0:
-            q_after = self._learning.table.update(state, IDLE, reward, (dominant, position.value), phase.alpha)
+            q_after = self._learning.table.update(state, action, reward, (dominant, position.value), phase.alpha)
         if self.on_decision is not None:
+            why = "a motivation became dominant"
+            if action != IDLE:
+                why = f"{reason}; then waited for a dominant motivation"
             self.on_decision(
                 Decision(
-                    self._learning.user_id, self._decision_t, now, state, IDLE, reward,
-                    (dominant, position.value), True, "a motivation became dominant", phase.name, q_after,
+                    self._learning.user_id, self._decision_t, now, state, action, reward,
+                    (dominant, position.value), completed, why, phase.name, q_after,
                 )
             )  # fmt: skip
 
@@ -431,6 +444,13 @@ class DmsLoop:
             return
         reward = (self._ideal - sum(values)) - self._decision_wb
         _, next_dominant = self._motivate(values, ctx.position is not UserPosition.ABSENT)
+        if next_dominant is None and self._learning.table.learning.no_dominant == "wait":
+            # No state to bootstrap from: learn it at the next decision (see _end_idle).
+            self._decision_state = state
+            self._idle = True
+            self._wait_action = behaviour.action
+            self._wait_info = (behaviour.completed, behaviour.reason)
+            return
         next_state = (next_dominant, ctx.position.value)
         phase = self.phase
         q_after: float | None = None

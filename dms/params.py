@@ -188,12 +188,15 @@ class LearningParams:
         }
     )
     """Section 6.2: Play game only when the user is near."""
-    no_dominant: Literal["idle", "zero"] = "idle"
+    no_dominant: Literal["idle", "zero", "wait"] = "idle"
     """What a state without a dominant motivation is worth when bootstrapping. ``idle``: the robot
     idles there (the pseudo-action ``none``) and the value of idling is learned like any other,
     with the wellbeing change over the idle time as reward, so every second of drive rise is
     charged to some transition. ``zero``: such states are worth ``no_dominant_value`` (docs/dms.md
-    explains why that biases the policy against actions that satiate a drive)."""
+    explains why that biases the policy against actions that satiate a drive). ``wait``: no
+    such state in the Q-table (the paper's states are only (dominant motivation, position)): an
+    action after which no motivation is dominant is learned when the next decision is taken, its
+    reward the wellbeing change up to then and its next state that decision's state."""
     no_dominant_value: float = 0.0
     """With ``no_dominant = "zero"``: the value of a state without a dominant motivation."""
 

@@ -311,3 +311,26 @@ def test_the_robot_reacts_each_time_the_user_stands_up(fake_robot: Robot, sim_cl
     assert len(decisions) == n + 1 and decisions[-1].reason == "the state changed"
     assert decisions[-1].state == ("relax", "standing_up") and decisions[-1].t_end - decisions[-1].t_start < 30
     assert loop.behaviour is not second
+
+
+def test_wait_learns_an_action_at_the_next_decision(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
+    """``no_dominant = "wait"``: no "none" state; a nap after which nothing is dominant is learned
+    when Relax is dominant again, with the wellbeing change up to then and that decision's state."""
+    base = innate(("relax", "*", "sleep"), social_only=False)
+    params = dataclasses.replace(base, learning=dataclasses.replace(base.learning, no_dominant="wait"))
+    decisions: list[Decision] = []
+    loop = make_loop(fake_robot, StaticScene(SceneState.near()), params, on_decision=decisions.append)
+    loop.set_phase(PhaseParams("learn", 10.0, 1.0, 0.1))
+    loop.drives[1].set(12.0, 0.0)
+    ticks = run(loop, sim_clock, 140)
+    assert ticks[0].dominant == "relax" and ticks[0].action == "sleep"
+    assert ticks[80].dominant is None and ticks[80].action is None  # rested, nothing dominant: waiting
+    assert len(decisions) == 1
+    d = decisions[0]
+    assert (d.state, d.action, d.next_state) == (("relax", "sitting"), "sleep", ("relax", "near"))
+    assert d.t_start == 0.0 and d.t_end == 133.0 and "waited" in d.reason and d.completed
+    wb_end = 190.0 - sum(ticks[133].drives)
+    assert d.reward == pytest.approx(wb_end - (190.0 - 12.0))
+    assert d.q_after == pytest.approx(d.reward + 0.8 * 100.0)
+    assert all(m != "none" for m, *_ in loop.learning.table.items())
+    assert loop.learning.decisions == 1
