@@ -1,0 +1,39 @@
+"""User detection from Mini's RGB-D camera (paper, section 5).
+
+- :class:`BodyDetector` (depth): :class:`MovementFilter` + :class:`TorsoDetector`;
+- :class:`FaceDetector` (colour): Viola-Jones with OpenCV's Haar cascade;
+- :class:`FusionWindow`: the 15-frame vote between body and face;
+- :class:`UserDetector`: all of it on a :class:`~mini_hw.devices.camera.Camera`, with the
+  :class:`~dms.user_position.PositionTracker`; it is a :class:`~dms.user_position.UserPositionSource`.
+- :func:`camera_source`: a fake robot's camera rendering a simulated scene, and a detector on it.
+
+Parameters: :class:`PerceptionParams`, the ``[perception]`` config table. See ``docs/perception.md``.
+"""
+
+from dms.perception.body import BodyDetector, MovementFilter, TorsoCandidates, TorsoDetector, change_matrix, grey_code
+from dms.perception.detector import PerceptionStats, UserDetector
+from dms.perception.face import Box, FaceDetector
+from dms.perception.fusion import FusionWindow
+from dms.perception.params import FaceParams, FusionParams, MovementParams, PerceptionParams, TorsoParams
+from dms.perception.sim import camera_source, params_for_frame_rate
+
+__all__ = [
+    "BodyDetector",
+    "Box",
+    "FaceDetector",
+    "FaceParams",
+    "FusionParams",
+    "FusionWindow",
+    "MovementFilter",
+    "MovementParams",
+    "PerceptionParams",
+    "PerceptionStats",
+    "TorsoCandidates",
+    "TorsoDetector",
+    "TorsoParams",
+    "UserDetector",
+    "camera_source",
+    "change_matrix",
+    "grey_code",
+    "params_for_frame_rate",
+]

@@ -1,0 +1,161 @@
+"""The user detector: camera frames in, the user's position out (paper, sections 5 and 6.1.2).
+
+Each frame goes through the body detector (depth) and the face detector (colour); the fusion
+window turns the last 15 frames' results into a raw :class:`~dms.user_position.Detection`, and the
+:class:`~dms.user_position.PositionTracker` turns that into one of the five user positions, with
+the 10 s confirmation of the sitting / standing-up transitions on the injected clock.
+
+A camera timeout, a camera error or a bad frame never stops the loop: it counts as a frame with
+no detection, and is counted in :attr:`UserDetector.stats`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from dms.perception.body import BodyDetector
+from dms.perception.face import Box, FaceDetector
+from dms.perception.fusion import FusionWindow
+from dms.perception.params import PerceptionParams
+from dms.user_position import Detection, PositionTracker, UserPosition
+from mini_hw.clock import Clock
+from mini_hw.devices.camera import Camera, RGBDFrame
+from mini_hw.errors import DeviceTimeoutError, FrameError, HalError
+
+
+@dataclass
+class PerceptionStats:
+    """Counters of what the detector saw since it was created (or reset)."""
+
+    frames: int = 0
+    """Frames read from the camera and processed."""
+    body_frames: int = 0
+    """Frames in which the body detector saw a torso."""
+    face_frames: int = 0
+    """Frames in which at least one face was found."""
+    timeouts: int = 0
+    """Camera reads that timed out (counted as a frame with no detection)."""
+    camera_errors: int = 0
+    """Other camera failures (disconnected, closed...), counted as a frame with no detection."""
+    bad_frames: int = 0
+    """Frames rejected as malformed (shape, dtype), counted as a frame with no detection."""
+    dropped_frames: int = 0
+    """Frames the camera produced that were never read (gaps in ``frame_number``)."""
+    last_error: str = ""
+    """The message of the last timeout, camera error or bad frame."""
+
+    def as_dict(self) -> dict[str, int | str]:
+        return dataclasses.asdict(self)
+
+
+class UserDetector:
+    """Reads a :class:`~mini_hw.devices.camera.Camera` and tells where the user is.
+
+    It implements :class:`~dms.user_position.UserPositionSource`: the decision loop calls
+    :meth:`read_position` once per tick, which reads and processes ``frames_per_read`` frames and
+    returns the tracked position. :meth:`process` handles one frame already read (for recorded
+    data or a custom capture loop). The camera must be open.
+
+    Reading waits for the camera's next frame (at most ``read_timeout_s``), as the real DS325
+    does; on a :class:`~mini_hw.clock.SimulatedClock` that wait advances the clock.
+    """
+
+    def __init__(
+        self,
+        camera: Camera,
+        params: PerceptionParams | None = None,
+        *,
+        clock: Clock | None = None,
+        body: BodyDetector | None = None,
+        face: FaceDetector | None = None,
+    ) -> None:
+        self.camera = camera
+        self.params = params or PerceptionParams()
+        self.clock = clock if clock is not None else camera.clock
+        p = self.params
+        self.body = body or BodyDetector(p.movement, p.torso, min_range_mm=p.min_range_mm, max_range_mm=p.max_range_mm)
+        self.face = face or FaceDetector(p.face)
+        self.fusion = FusionWindow(p.fusion.window)
+        self.tracker = PositionTracker(confirm_s=p.confirm_s)
+        self.stats = PerceptionStats()
+        self.last_faces: list[Box] = []
+        self.last_body = False
+        self._last_frame_number: int | None = None
+
+    # -- results ---------------------------------------------------------------------------
+    @property
+    def detection(self) -> Detection:
+        """The fused raw detection after the last frame."""
+        return self.fusion.detection
+
+    @property
+    def position(self) -> UserPosition:
+        """The tracked position after the last :meth:`read_position` / :meth:`update_position`."""
+        return self.tracker.position
+
+    # -- the loop --------------------------------------------------------------------------
+    def read_position(self, now: float) -> UserPosition:
+        """Read and process ``frames_per_read`` frames, then update the tracker at time ``now``."""
+        for _ in range(self.params.frames_per_read):
+            self.step()
+        return self.tracker.update(self.fusion.detection, now)
+
+    def update_position(self, now: float) -> UserPosition:
+        """Update the tracker with the current fused detection without reading a frame."""
+        return self.tracker.update(self.fusion.detection, now)
+
+    def step(self) -> Detection:
+        """Read one frame from the camera and process it; failures count as no detection."""
+        try:
+            frame = self.camera.read(timeout=self.params.read_timeout_s)
+        except DeviceTimeoutError as exc:
+            self.stats.timeouts += 1
+            return self._miss(exc)
+        except FrameError as exc:
+            self.stats.bad_frames += 1
+            return self._miss(exc)
+        except HalError as exc:
+            self.stats.camera_errors += 1
+            return self._miss(exc)
+        return self.process(frame)
+
+    def process(self, frame: RGBDFrame) -> Detection:
+        """Run both detectors on one frame and push the results into the fusion window.
+
+        A malformed frame (wrong shape or dtype, not arrays) counts as no detection and as a bad
+        frame; an all-invalid depth map or NaN in a float depth map is simply "no body".
+        """
+        if self._last_frame_number is not None and frame.frame_number > self._last_frame_number + 1:
+            self.stats.dropped_frames += frame.frame_number - self._last_frame_number - 1
+        self._last_frame_number = frame.frame_number
+        try:
+            depth = frame.depth
+            conf = frame.confidence
+            body = self.body.update(depth, conf)
+            faces = self.face.detect(frame.color)
+        except FrameError as exc:
+            self.stats.bad_frames += 1
+            if "shape changed" in exc.message:
+                self.body.reset()
+            return self._miss(exc)
+        self.stats.frames += 1
+        self.stats.body_frames += body
+        self.stats.face_frames += bool(faces)
+        self.last_body = body
+        self.last_faces = faces
+        return self.fusion.push(body, bool(faces))
+
+    def _miss(self, exc: HalError) -> Detection:
+        self.stats.last_error = str(exc)
+        self.last_body = False
+        self.last_faces = []
+        return self.fusion.push(False, False)
+
+    def reset(self) -> None:
+        """Forget everything seen (movement mask, window, tracked position, counters)."""
+        self.body.reset()
+        self.fusion.reset()
+        self.tracker.reset()
+        self.stats = PerceptionStats()
+        self._last_frame_number = None

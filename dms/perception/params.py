@@ -1,0 +1,155 @@
+"""Parameters of the user detector: the ``[perception]`` table of the robot's config.
+
+Defaults are the paper's values (section 5) where it gives them: the depth range 0.2-1.5 m, the
+change threshold theta_change = 0.3 m, the 30-pixel torso width, the 15-frame fusion window and
+the 10 s confirmation of section 6.1.2. The paper does not give the movement filter's threshold
+tau, the mask's maximum, nor the face detector's settings; those defaults are ours, chosen and
+measured as described in ``docs/perception.md``.
+
+Read them with ``robot.config.section("perception", PerceptionParams)``; sub-tables
+``[perception.movement]``, ``[perception.torso]``, ``[perception.face]`` and ``[perception.fusion]``
+set the parts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+
+@dataclass(frozen=True)
+class MovementParams:
+    """The movement filter (section 5.1)."""
+
+    tau_grey: int = 6
+    """A point "moved" when its grey-coded depth differs from the reference by more than this
+    many grey levels (0-255 over the depth range; 6 levels is about 31 mm over 0.2-1.5 m)."""
+    mask_max: int = 150
+    """Value a moving point's mask is set to; it then decays by one per frame, so a point stays
+    alive ``mask_max`` frames after its last movement (150 frames = 5 s at 30 fps)."""
+    reference: Literal["last_movement", "previous"] = "last_movement"
+    """What a frame is compared with. ``"last_movement"`` (the paper's P^{t-1}, "points associated
+    to movements in a previous time step"): each point's grey value when it last moved, so slow
+    motion (a seated user swaying) accumulates until it crosses tau. ``"previous"``: the previous
+    frame, which only sees motion faster than tau per frame."""
+    min_confidence: int = 0
+    """Depth pixels whose confidence is below this are treated as invalid (the DS325 SDK's usual
+    threshold is 150-200 on the real sensor; 0 keeps every non-zero depth)."""
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.tau_grey <= 255:
+            raise ValueError(f"tau_grey must be in 0..255, got {self.tau_grey}")
+        if not 1 <= self.mask_max <= 65535:
+            raise ValueError(f"mask_max must be in 1..65535, got {self.mask_max}")
+        if self.reference not in ("last_movement", "previous"):
+            raise ValueError(f"reference must be 'last_movement' or 'previous', got {self.reference!r}")
+        if not 0 <= self.min_confidence <= 65535:
+            raise ValueError(f"min_confidence must be in 0..65535, got {self.min_confidence}")
+
+
+@dataclass(frozen=True)
+class TorsoParams:
+    """The torso detector on the change matrix (section 5.1)."""
+
+    theta_change_m: float = 0.3
+    """A depth step between neighbouring pixels larger than this is a change (paper: 0.3 m)."""
+    min_width_px: int = 30
+    """A span between a fall and a rise at least this wide is a torso candidate (paper: 30)."""
+    min_rows: int = 5
+    """Rows that must hold a candidate for the frame to count as a body (ours: rejects a single
+    noisy row; the paper does not say how candidates are aggregated)."""
+
+    def __post_init__(self) -> None:
+        if not self.theta_change_m > 0:
+            raise ValueError(f"theta_change_m must be > 0, got {self.theta_change_m}")
+        if self.min_width_px < 1:
+            raise ValueError(f"min_width_px must be >= 1, got {self.min_width_px}")
+        if self.min_rows < 1:
+            raise ValueError(f"min_rows must be >= 1, got {self.min_rows}")
+
+
+@dataclass(frozen=True)
+class FaceParams:
+    """The Viola-Jones face detector (section 5.2), OpenCV's Haar cascade."""
+
+    cascade: str = "haarcascade_frontalface_default.xml"
+    """A file name in ``cv2.data.haarcascades``, or a path to a cascade XML file."""
+    downscale: float = 0.5
+    """The image is resized by this factor (0 < f <= 1) before detection; cost falls as its square."""
+    scale_factor: float = 1.15
+    """``detectMultiScale``'s scaleFactor: step between searched window sizes (> 1)."""
+    min_neighbors: int = 3
+    """``detectMultiScale``'s minNeighbors: overlapping hits needed to keep a face."""
+    min_size_px: int = 48
+    """Smallest face searched, in pixels of the *input* image. 48 px is the cascade's own 24 px
+    window at ``downscale`` 0.5; on the DS325's 1280x720 colour image it is a 15 cm face at about
+    3.2 m. Smaller faces need a larger ``downscale``, whose cost grows as its square."""
+    max_size_px: int = 0
+    """Largest face searched, input pixels (0: no limit)."""
+    equalize: bool = False
+    """Equalise the grey image's histogram first (more robust to dim rooms; it also amplifies the
+    wall's texture, which costs 30-50 % more time)."""
+    search_rows: tuple[float, float] = (0.0, 0.6)
+    """Band of the image searched, as fractions of its height (top, bottom). The camera sits at
+    table height, so the face of a user standing or sitting anywhere in the room is above its
+    horizon (the image's middle); searching the upper 60 % costs 60 % of the full frame. Use
+    (0.0, 1.0) to search everything."""
+
+    def __post_init__(self) -> None:
+        if not 0 < self.downscale <= 1:
+            raise ValueError(f"downscale must be in (0, 1], got {self.downscale}")
+        if not self.scale_factor > 1:
+            raise ValueError(f"scale_factor must be > 1, got {self.scale_factor}")
+        if self.min_neighbors < 0:
+            raise ValueError(f"min_neighbors must be >= 0, got {self.min_neighbors}")
+        if self.min_size_px < 1:
+            raise ValueError(f"min_size_px must be >= 1, got {self.min_size_px}")
+        top, bottom = self.search_rows
+        if not 0.0 <= top < bottom <= 1.0:
+            raise ValueError(f"search_rows must be (top, bottom) with 0 <= top < bottom <= 1, got {self.search_rows}")
+        if self.max_size_px < 0 or (self.max_size_px and self.max_size_px < self.min_size_px):
+            raise ValueError(f"max_size_px must be 0 or >= min_size_px, got {self.max_size_px}")
+
+
+@dataclass(frozen=True)
+class FusionParams:
+    """Merging body and face detections (section 5.3)."""
+
+    window: int = 15
+    """Frames in the sliding window (paper: 15)."""
+
+    def __post_init__(self) -> None:
+        if self.window < 1:
+            raise ValueError(f"window must be >= 1, got {self.window}")
+
+
+@dataclass(frozen=True)
+class PerceptionParams:
+    """Everything the user detector needs; the ``[perception]`` config table."""
+
+    min_range_mm: int = 200
+    """Depth readings closer than this are invalid (DS325: 0.2 m)."""
+    max_range_mm: int = 1500
+    """Depth readings farther than this are invalid (DS325: 1.5 m)."""
+    confirm_s: float = 10.0
+    """Confirmation delay of the sitting / standing-up transitions (section 6.1.2)."""
+    read_timeout_s: float = 0.2
+    """How long one camera read may wait for a frame before it counts as a timeout."""
+    frames_per_read: int = 1
+    """Frames read and processed per :meth:`UserDetector.read_position` call."""
+    movement: MovementParams = field(default_factory=MovementParams)
+    torso: TorsoParams = field(default_factory=TorsoParams)
+    face: FaceParams = field(default_factory=FaceParams)
+    fusion: FusionParams = field(default_factory=FusionParams)
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.min_range_mm < self.max_range_mm <= 65535:
+            raise ValueError(
+                f"need 0 <= min_range_mm < max_range_mm <= 65535, got {self.min_range_mm}, {self.max_range_mm}"
+            )
+        if self.confirm_s < 0:
+            raise ValueError(f"confirm_s must be >= 0, got {self.confirm_s}")
+        if self.read_timeout_s < 0:
+            raise ValueError(f"read_timeout_s must be >= 0, got {self.read_timeout_s}")
+        if self.frames_per_read < 1:
+            raise ValueError(f"frames_per_read must be >= 1, got {self.frames_per_read}")

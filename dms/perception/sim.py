@@ -1,0 +1,88 @@
+"""The detector in the simulated world: a fake camera rendering the scene, and a detector on it.
+
+``mini sim paper --perception camera`` uses :func:`camera_source` instead of the fast "oracle"
+source: the fake robot's camera renders what a DS325 would see of the simulated user
+(:class:`hal_fakes.world.render.SceneRenderer`), and a :class:`UserDetector` reads it.
+
+Frame rate. The detector's windows count frames, and the paper's values assume 30 fps: a
+15-frame fusion window is 0.5 s, the movement mask's 150 frames are 5 s. The decision loop
+calls :meth:`UserDetector.read_position` once per tick and each call processes
+``frames_per_read`` frames, so in a simulation the detector runs at ``frames_per_read / tick_s``
+frames per simulated second (1 fps for the paper's 1 s tick). :func:`params_for_frame_rate` adapts
+the parameters to that rate; see ``docs/perception.md`` for what it changes and costs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import TYPE_CHECKING, Any
+
+from dms.perception.detector import UserDetector
+from dms.perception.params import PerceptionParams
+from mini_hw.clock import Clock
+
+if TYPE_CHECKING:
+    from hal_fakes.world.render import RenderParams
+    from hal_fakes.world.scene import SceneProvider
+
+PAPER_FPS = 30.0
+"""The rate the paper's frame counts refer to (the DS325's)."""
+
+
+def params_for_frame_rate(
+    params: PerceptionParams | None, fps: float, *, keep_window_time: bool = False
+) -> PerceptionParams:
+    """``params`` adapted to a detector that processes ``fps`` frames per second.
+
+    The movement mask's life (``mask_max`` frames) is scaled to last as long in seconds as at
+    30 fps (at least 2 frames, so a point survives the frame after it moved). The fusion window
+    keeps its 15 frames by default, as the paper's vote does, which makes it ``15 / fps`` seconds
+    long (15 s at 1 fps: a change is reported about 2/3 of that, 10 s, after it happens); with
+    ``keep_window_time=True`` it is shrunk to keep 0.5 s (at least 3 frames; at 1 fps that is a
+    3-frame vote over 3 s).
+    """
+    if not fps > 0:
+        raise ValueError(f"fps must be > 0, got {fps}")
+    p = params or PerceptionParams()
+    ratio = fps / PAPER_FPS
+    movement = dataclasses.replace(p.movement, mask_max=max(2, round(p.movement.mask_max * ratio)))
+    fusion = p.fusion
+    if keep_window_time:
+        fusion = dataclasses.replace(p.fusion, window=max(3, round(p.fusion.window * ratio)))
+    return dataclasses.replace(p, movement=movement, fusion=fusion)
+
+
+def camera_source(
+    robot: Any,
+    scene: SceneProvider,
+    clock: Clock | None = None,
+    params: PerceptionParams | None = None,
+    *,
+    seed: int = 0,
+    frame_rate: float | None = None,
+    render: RenderParams | None = None,
+    keep_window_time: bool = False,
+) -> UserDetector:
+    """Make ``robot.camera`` (a :class:`~hal_fakes.FakeCamera`) render ``scene`` and return a
+    :class:`UserDetector` on it, a :class:`~dms.user_position.UserPositionSource` for the loop.
+
+    ``frame_rate`` is the rate at which the detector will actually process frames, in frames per
+    simulated second (``frames_per_read / tick_s`` of the loop); when given, the parameters are
+    adapted with :func:`params_for_frame_rate`. ``seed`` seeds the sensor noise. The camera is not
+    opened here (the robot opens its devices). Raises :class:`TypeError` when the camera is not a
+    fake: a real camera sees the real world, never a rendered one.
+    """
+    from hal_fakes.world.render import SceneRenderer
+
+    camera = robot.camera
+    set_source = getattr(camera, "set_frame_source", None)
+    if set_source is None:
+        raise TypeError(
+            f"camera_source needs a fake camera that takes a frame source; the robot's camera is "
+            f"{type(camera).__name__}"
+        )
+    p = params or PerceptionParams()
+    if frame_rate is not None:
+        p = params_for_frame_rate(p, frame_rate, keep_window_time=keep_window_time)
+    set_source(SceneRenderer(scene, info=camera.info, seed=seed, params=render))
+    return UserDetector(camera, p, clock=clock if clock is not None else robot.clock)
