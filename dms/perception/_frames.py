@@ -42,6 +42,8 @@ def to_grey(image: object, where: str = "face detector") -> npt.NDArray[np.uint8
         raise FrameError(where, f"image must be a numpy array, got {type(image).__name__}")
     if image.dtype != np.uint8:
         raise FrameError(where, f"image must have dtype uint8, got {image.dtype}")
+    if image.size == 0:
+        raise FrameError(where, f"image is empty, shape {image.shape}")
     if image.ndim == 2:
         grey = image
     elif image.ndim == 3 and image.shape[2] == 3:
@@ -50,6 +52,4 @@ def to_grey(image: object, where: str = "face detector") -> npt.NDArray[np.uint8
         grey = cv2.cvtColor(image, cv2.COLOR_BGRA2GRAY)
     else:
         raise FrameError(where, f"image must be (h, w), (h, w, 3) or (h, w, 4), got shape {image.shape}")
-    if grey.shape[0] < 1 or grey.shape[1] < 1:
-        raise FrameError(where, f"image is empty, shape {image.shape}")
     return np.ascontiguousarray(grey)

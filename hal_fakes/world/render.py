@@ -52,7 +52,7 @@ class RenderParams:
     """Draw a static, empty chair back in front of the robot (movement-filter test)."""
     chair_distance_m: float = 1.1
     chair_lateral_m: float = 0.0
-    torso_width_m: float = 0.40
+    torso_width_m: float = 0.44
     torso_depth_m: float = 0.24
     seated_shoulder_m: float = 0.20
     """Shoulder height of a seated user above the camera."""

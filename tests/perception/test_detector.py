@@ -1,0 +1,198 @@
+"""The whole detector on rendered scripted scenes, and what it does with faults and bad frames."""
+
+from __future__ import annotations
+
+import collections
+
+import numpy as np
+import pytest
+
+from dms.perception import PerceptionParams, UserDetector, camera_source, params_for_frame_rate
+from dms.user_position import Detection, UserPosition, UserPositionSource
+from hal_fakes import FakeCamera, fake_robot
+from hal_fakes.world.render import RenderParams
+from hal_fakes.world.scene import SceneState, StaticScene
+from mini_hw.clock import SimulatedClock
+from mini_hw.devices.camera import RGBDFrame
+from tests.perception.scenes import ScriptedScene, run_scene
+
+P = UserPosition
+
+
+def walk_in_and_out() -> tuple[ScriptedScene, list[tuple[float, float]]]:
+    """Absent, walks in and stands far, walks to the table and sits, stands up, leaves."""
+    scene = (
+        ScriptedScene()
+        .at(0, SceneState.absent())
+        .walk(15, 17, 4.5, 3.0)
+        .at(17, SceneState.far(3.0))
+        .walk(40, 42.5, 3.0, 0.7)
+        .at(42.5, SceneState.near(0.5))
+        .at(75, SceneState.far(0.9))
+        .walk(76, 78, 0.9, 2.6)
+        .at(78, SceneState.far(2.6, lateral_m=0.3))
+        .walk(100, 103, 2.6, 5.0)
+        .at(103, SceneState.absent())
+    )
+    return scene, [(15, 17), (40, 42.5), (75, 78), (100, 103)]
+
+
+def test_walk_in_sit_stand_up_and_leave() -> None:
+    scene, walks = walk_in_and_out()
+    run = run_scene(scene, 120, fps=10, transitions=walks)
+    assert run.agreement() >= 0.99, run.disagreements()[:20]
+    seen = collections.Counter(run.positions)
+    assert {P.ABSENT, P.FAR, P.SITTING, P.NEAR, P.STANDING_UP} <= set(seen)
+    # Each transition state lasts the confirmation delay (10 s at 10 fps: ~100 frames).
+    assert 90 <= seen[P.SITTING] <= 110 and 90 <= seen[P.STANDING_UP] <= 110
+    stats = run.detector.stats
+    assert stats.timeouts == stats.bad_frames == stats.camera_errors == 0
+
+
+def test_far_then_sitting_at_the_cameras_30_fps() -> None:
+    scene = ScriptedScene().at(0, SceneState.far(2.8)).walk(13, 15, 2.8, 0.7).at(15, SceneState.near(0.55))
+    run = run_scene(scene, 32, fps=30, transitions=[(13, 15)])
+    assert run.agreement() >= 0.99, run.disagreements()[:20]
+    assert run.positions[-1] is P.NEAR and P.SITTING in run.positions
+
+
+def test_empty_room() -> None:
+    run = run_scene(ScriptedScene().at(0, SceneState.absent()), 20, fps=10, settle_s=0)
+    assert set(run.positions) == {P.ABSENT}
+    assert run.detector.stats.body_frames == run.detector.stats.face_frames == 0
+
+
+def test_static_chair_is_filtered_out() -> None:
+    run = run_scene(ScriptedScene().at(0, SceneState.absent()), 20, fps=10, settle_s=0, render=RenderParams(chair=True))
+    assert set(run.positions) == {P.ABSENT}
+    assert run.detector.stats.body_frames == 0
+
+
+def test_a_face_far_away_is_far_and_too_far_is_absent() -> None:
+    run = run_scene(ScriptedScene().at(0, SceneState.far(3.1, lateral_m=-0.4)), 15, fps=10, settle_s=2)
+    assert run.agreement() >= 0.99 and run.positions[-1] is P.FAR
+    run = run_scene(ScriptedScene().at(0, SceneState.far(4.5)), 10, fps=10, settle_s=0)
+    assert set(run.positions) == {P.ABSENT}  # a 35 px face: below the default 48 px minimum
+
+
+def test_a_user_who_never_moves_is_invisible_to_the_movement_filter() -> None:
+    still = RenderParams(sway_m=0.0, lateral_sway_m=0.0, breathing_m=0.0)
+    run = run_scene(ScriptedScene().at(0, SceneState.near(0.5)), 10, fps=10, settle_s=0, render=still)
+    assert set(run.positions) == {P.ABSENT}  # the paper's filter nulls whatever does not move
+
+
+def test_frame_drops_do_not_change_the_answer() -> None:
+    def drop(frame: int, camera: FakeCamera, clock: SimulatedClock) -> None:
+        if frame % 5 == 4:
+            clock.advance(3.5 / camera.info.fps)  # the next read skips two frames
+
+    scene = ScriptedScene().at(0, SceneState.far(2.7)).walk(12, 14, 2.7, 0.7).at(14, SceneState.near(0.5))
+    run = run_scene(scene, 40, fps=10, between_frames=drop, transitions=[(12, 14)])
+    assert run.detector.stats.dropped_frames >= 100
+    assert run.agreement() >= 0.99, run.disagreements()[:20]
+
+
+def test_camera_timeouts_count_as_no_detection_and_never_stop_the_loop() -> None:
+    outage = set(range(150, 154)) | set(range(250, 300))
+
+    def fault(frame: int, camera: FakeCamera, clock: SimulatedClock) -> None:
+        if frame in outage:
+            camera.inject_fault("timeout")
+            clock.advance(0.1)  # a timed-out read still takes time
+        else:
+            camera.clear_fault()
+
+    run = run_scene(ScriptedScene().at(0, SceneState.near(0.5)), 40, fps=10, settle_s=0, between_frames=fault)
+    stats = run.detector.stats
+    assert stats.timeouts == len(outage) and "timeout" in stats.last_error
+    # 4 missed frames in a window of 15 leave 11 bodies (> 2/3): still near.
+    assert run.positions[149] is P.NEAR and all(p is P.NEAR for p in run.positions[150:160])
+    # A 5 s outage: the user seems gone (standing up), then back once frames return.
+    assert P.STANDING_UP in run.positions[250:300]
+    assert run.positions[-1] is P.NEAR
+
+
+def test_a_disconnected_camera_is_counted() -> None:
+    clock = SimulatedClock()
+    camera = FakeCamera(clock=clock)
+    camera.open()
+    detector = UserDetector(camera, clock=clock)
+    camera.inject_fault("disconnect")
+    for _ in range(3):
+        assert detector.read_position(clock.now()) is P.ABSENT
+    assert detector.stats.camera_errors == 3 and "disconnected" in detector.stats.last_error
+    camera.close()
+    detector.read_position(clock.now())  # a closed camera is an error too, counted, not raised
+    assert detector.stats.camera_errors == 4
+
+
+def test_bad_frames_are_counted_as_no_detection() -> None:
+    clock = SimulatedClock()
+    camera = FakeCamera(clock=clock)
+    camera.open()
+    detector = UserDetector(camera, clock=clock)
+    camera.push_frame(depth=np.zeros((120, 160), np.uint16))  # wrong shape
+    camera.push_frame(color=np.zeros((720, 1280), np.uint8))  # grey instead of BGR
+    camera.push_frame(depth=np.zeros((240, 320), np.int32), confidence=np.zeros((240, 320), np.uint16))
+    camera.push_frame()  # well-formed, all invalid: simply nothing seen
+    for _ in range(4):
+        assert detector.step() is Detection.NONE
+    assert detector.stats.bad_frames == 3 and detector.stats.frames == 1
+    assert "shape" in detector.stats.last_error or "dtype" in detector.stats.last_error
+
+
+def test_process_accepts_float_depth_with_nan() -> None:
+    clock = SimulatedClock()
+    camera = FakeCamera(clock=clock)
+    detector = UserDetector(camera, clock=clock)
+    depth = np.full((240, 320), np.nan, np.float32)
+    frame = RGBDFrame(np.zeros((720, 1280, 3), np.uint8), depth, np.zeros((240, 320), np.uint16), 0.0, 0)  # type: ignore[arg-type]
+    assert detector.process(frame) is Detection.NONE
+    bad = RGBDFrame(np.zeros((720, 1280, 3), np.float32), depth, depth, 0.0, 1)  # type: ignore[arg-type]
+    assert detector.process(bad) is Detection.NONE
+    assert detector.stats.bad_frames == 1 and detector.stats.frames == 1
+
+
+def test_camera_source_on_a_fake_robot() -> None:
+    clock = SimulatedClock()
+    robot = fake_robot(clock)
+    scene = StaticScene(SceneState.far(2.5))
+    source = camera_source(robot, scene, clock, frame_rate=10.0, seed=4)
+    assert isinstance(source, UserPositionSource) and isinstance(source, UserDetector)
+    assert source.params.movement.mask_max == 50  # 150 frames at 30 fps = 5 s = 50 frames at 10 fps
+    robot.open()
+    try:
+        positions = [source.read_position(clock.now()) for _ in range(20)]
+    finally:
+        robot.close()
+    assert positions[-1] is P.FAR and source.stats.face_frames >= 15
+
+
+def test_camera_source_refuses_a_real_camera() -> None:
+    class NotFake:
+        camera = object()
+        clock = SimulatedClock()
+
+    with pytest.raises(TypeError, match="fake camera"):
+        camera_source(NotFake(), StaticScene())
+
+
+def test_frames_per_read_processes_several_frames_per_tick() -> None:
+    clock = SimulatedClock()
+    camera = FakeCamera(clock=clock)
+    camera.open()
+    detector = UserDetector(camera, PerceptionParams(frames_per_read=3), clock=clock)
+    detector.read_position(clock.now())
+    assert detector.stats.frames == 3
+    detector.reset()
+    assert detector.stats.frames == 0 and detector.position is P.ABSENT
+
+
+def test_params_for_frame_rate() -> None:
+    p = params_for_frame_rate(None, 1.0)
+    assert p.movement.mask_max == 5 and p.fusion.window == 15
+    p = params_for_frame_rate(None, 1.0, keep_window_time=True)
+    assert p.fusion.window == 3
+    assert params_for_frame_rate(None, 30.0) == PerceptionParams()
+    with pytest.raises(ValueError):
+        params_for_frame_rate(None, 0.0)

@@ -1,0 +1,126 @@
+"""The Viola-Jones face detector on rendered frames with the shipped photograph (section 5.2)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dms.perception import FaceDetector, FaceParams
+from hal_fakes.world.render import FACE_IMAGE, SceneRenderer, _face_image
+from hal_fakes.world.scene import SceneState, StaticScene
+from mini_hw.errors import FrameError
+
+
+@pytest.fixture(scope="module")
+def detector() -> FaceDetector:
+    return FaceDetector()
+
+
+@pytest.fixture(scope="module")
+def renderer() -> SceneRenderer:
+    return SceneRenderer(StaticScene(), seed=3)
+
+
+def iou(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> float:
+    ax, ay, aw, ah = a
+    bx, by, bw, bh = b
+    ix = max(0, min(ax + aw, bx + bw) - max(ax, bx))
+    iy = max(0, min(ay + ah, by + bh) - max(ay, by))
+    inter = ix * iy
+    return inter / (aw * ah + bw * bh - inter)
+
+
+def test_the_shipped_photograph_is_a_face(detector: FaceDetector) -> None:
+    assert FACE_IMAGE.is_file() and (FACE_IMAGE.parent / "SOURCE.txt").is_file()
+    image = _face_image()
+    boxes = FaceDetector(FaceParams(downscale=1.0, search_rows=(0.0, 1.0))).detect(image)
+    assert len(boxes) == 1
+
+
+def test_recall_over_the_far_range(detector: FaceDetector, renderer: SceneRenderer) -> None:
+    """>= 90 % of rendered faces between 2.0 and 3.2 m (face 49-78 px) are found, at the right place."""
+    found = total = 0
+    for i, d in enumerate(np.linspace(2.0, 3.2, 7)):
+        for k, lateral in enumerate((-0.5, 0.0, 0.4)):
+            state = SceneState.far(float(d), lateral_m=lateral)
+            truth = renderer.face_box(state)
+            assert truth is not None and truth[2] >= detector.min_detectable_px
+            color, _, _ = renderer.render(state, t=0.3 * k, frame_number=10 * i + k)
+            boxes = detector.detect(color)
+            total += 1
+            found += any(iou(b, truth) > 0.4 for b in boxes)
+    assert found / total >= 0.9
+
+
+def test_boxes_are_in_input_pixels_whatever_the_downscale(renderer: SceneRenderer) -> None:
+    state = SceneState.far(2.2, lateral_m=0.3)
+    truth = renderer.face_box(state)
+    assert truth is not None
+    color, _, _ = renderer.render(state)
+    for ds in (0.5, 0.75, 1.0):
+        boxes = FaceDetector(FaceParams(downscale=ds)).detect(color)
+        assert any(iou(b, truth) > 0.4 for b in boxes), (ds, boxes, truth)
+
+
+def test_no_face_in_the_empty_room_nor_for_a_seated_user(detector: FaceDetector, renderer: SceneRenderer) -> None:
+    for k, state in enumerate([SceneState.absent(), SceneState.near(0.5), SceneState.near(0.6, 0.1)]):
+        assert renderer.face_box(state) is None
+        color, _, _ = renderer.render(state, t=k, frame_number=k)
+        assert detector.detect(color) == []
+
+
+def test_no_face_when_the_user_turns_away(detector: FaceDetector, renderer: SceneRenderer) -> None:
+    state = SceneState(present=True, distance_m=2.5, facing=False)
+    assert renderer.face_box(state) is None
+    assert detector.detect(renderer.render(state)[0]) == []
+
+
+def test_grey_and_bgra_input(detector: FaceDetector, renderer: SceneRenderer) -> None:
+    import cv2
+
+    color, _, _ = renderer.render(SceneState.far(2.4))
+    grey = cv2.cvtColor(color, cv2.COLOR_BGR2GRAY)
+    bgra = cv2.cvtColor(color, cv2.COLOR_BGR2BGRA)
+    assert detector.detect(grey) and detector.detect(bgra)
+
+
+def test_too_small_an_image_gives_no_face(detector: FaceDetector) -> None:
+    assert detector.detect(np.zeros((20, 20, 3), np.uint8)) == []
+
+
+def test_min_detectable_px_accounts_for_the_cascade_window() -> None:
+    assert FaceDetector(FaceParams(downscale=0.25, min_size_px=30)).min_detectable_px == 96
+    assert FaceDetector(FaceParams(downscale=1.0, min_size_px=30)).min_detectable_px == 30
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [np.zeros((10, 10, 3), np.float32), np.zeros((10, 10, 2), np.uint8), np.zeros((0, 10, 3), np.uint8), None],
+    ids=["float", "2ch", "empty", "none"],
+)
+def test_malformed_images_are_frame_errors(detector: FaceDetector, bad: object) -> None:
+    with pytest.raises(FrameError, match="image"):
+        detector.detect(bad)  # type: ignore[arg-type]
+
+
+def test_a_missing_cascade_fails_at_construction() -> None:
+    with pytest.raises(FileNotFoundError, match="no_such_cascade"):
+        FaceDetector(FaceParams(cascade="no_such_cascade.xml"))
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"downscale": 0},
+        {"downscale": 1.5},
+        {"scale_factor": 1.0},
+        {"min_neighbors": -1},
+        {"min_size_px": 0},
+        {"max_size_px": 10},
+        {"search_rows": (0.5, 0.5)},
+        {"search_rows": (-0.1, 1.0)},
+    ],
+)
+def test_bad_face_params(kwargs: dict[str, object]) -> None:
+    with pytest.raises(ValueError):
+        FaceParams(**kwargs)  # type: ignore[arg-type]
