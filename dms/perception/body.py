@@ -9,6 +9,7 @@ vectorised with numpy (no Python loop over pixels).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,15 +19,24 @@ from dms.perception._frames import depth_to_mm
 from dms.perception.params import MovementParams, TorsoParams
 from mini_hw.errors import FrameError
 
-_FAR_MM = 60000
-"""Stand-in depth for invalid pixels: they count as "far away" (nothing in range)."""
+_FAR_MM = 30000
+"""Stand-in depth for invalid pixels: they count as "far away" (nothing in range). It fits an
+``int16`` so that neighbour differences of valid (<= 1.5 m... 30 m) depths never overflow."""
+
+
+@functools.lru_cache(maxsize=8)
+def _grey_table(min_mm: int, max_mm: int) -> npt.NDArray[np.uint8]:
+    span = max(max_mm - min_mm, 1)
+    mm = np.arange(65536, dtype=np.int64)
+    table = (np.clip(mm, min_mm, max_mm) - min_mm) * 254 // span + 1
+    table[0] = 0
+    return table.astype(np.uint8)
 
 
 def grey_code(depth_mm: npt.NDArray[np.uint16], min_mm: int, max_mm: int) -> npt.NDArray[np.uint8]:
-    """Depth coded as grey levels: invalid (0) is 0, ``min_mm``..``max_mm`` maps onto 1..255."""
-    span = max(max_mm - min_mm, 1)
-    scaled = (np.clip(depth_mm.astype(np.int32), min_mm, max_mm) - min_mm) * 254 // span + 1
-    return np.where(depth_mm > 0, scaled, 0).astype(np.uint8)
+    """Depth coded as grey levels: invalid (0) is 0, ``min_mm``..``max_mm`` maps onto 1..255
+    (one table look-up per pixel)."""
+    return _grey_table(min_mm, max_mm)[depth_mm]
 
 
 class MovementFilter:
@@ -41,7 +51,7 @@ class MovementFilter:
         self.params = params or MovementParams()
         self.min_mm = min_mm
         self.max_mm = max_mm
-        self._reference: npt.NDArray[np.int16] | None = None
+        self._reference: npt.NDArray[np.uint8] | None = None
         self._mask: npt.NDArray[np.uint16] | None = None
 
     @property
@@ -56,7 +66,9 @@ class MovementFilter:
 
     def apply(self, depth_mm: npt.NDArray[np.uint16]) -> npt.NDArray[np.uint16]:
         """Filter one depth map (``uint16`` mm, 0 invalid, already range-checked)."""
-        grey = grey_code(depth_mm, self.min_mm, self.max_mm).astype(np.int16)
+        import cv2
+
+        grey = grey_code(depth_mm, self.min_mm, self.max_mm)
         if self._reference is None or self._mask is None or self._reference.shape != grey.shape:
             if self._reference is not None and self._reference.shape != grey.shape:
                 raise FrameError(
@@ -66,7 +78,7 @@ class MovementFilter:
             self._reference = grey
             self._mask = np.zeros(grey.shape, np.uint16)
             return np.zeros_like(depth_mm)
-        moved = np.abs(grey - self._reference) > self.params.tau_grey
+        moved = cv2.absdiff(grey, self._reference) > self.params.tau_grey
         mask = self._mask
         np.subtract(mask, 1, out=mask, where=mask > 0)
         mask[moved] = self.params.mask_max
@@ -81,7 +93,9 @@ def change_matrix(depth_mm: npt.NDArray[np.uint16], theta_mm: float) -> npt.NDAr
     """The paper's change matrix C, shape ``(h, w - 1)``: entry ``[r, i]`` compares pixels ``i`` and
     ``i + 1`` of row ``r``: +1 where the depth falls by more than ``theta_mm``, -1 where it rises
     by more, 0 otherwise. Invalid (0) pixels count as far away."""
-    z = np.where(depth_mm > 0, depth_mm.astype(np.int32), _FAR_MM)
+    z = depth_mm.astype(np.int16)  # valid depths are <= max range, far below 32767
+    z[depth_mm == 0] = _FAR_MM
+    z[depth_mm > _FAR_MM] = _FAR_MM
     step = z[:, 1:] - z[:, :-1]
     return (step < -theta_mm).astype(np.int8) - (step > theta_mm).astype(np.int8)
 

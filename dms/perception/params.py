@@ -78,8 +78,10 @@ class FaceParams:
     """The image is resized by this factor (0 < f <= 1) before detection; cost falls as its square."""
     scale_factor: float = 1.15
     """``detectMultiScale``'s scaleFactor: step between searched window sizes (> 1)."""
-    min_neighbors: int = 3
-    """``detectMultiScale``'s minNeighbors: overlapping hits needed to keep a face."""
+    min_neighbors: int = 2
+    """``detectMultiScale``'s minNeighbors: overlapping hits needed to keep a face. 2 finds every
+    rendered face of 48 px or more (3, OpenCV's default, misses ~6 % of them); sporadic false
+    positives are voted out by the 15-frame fusion window. Raise it in a cluttered room."""
     min_size_px: int = 48
     """Smallest face searched, in pixels of the *input* image. 48 px is the cascade's own 24 px
     window at ``downscale`` 0.5; on the DS325's 1280x720 colour image it is a 15 cm face at about
@@ -89,11 +91,11 @@ class FaceParams:
     equalize: bool = False
     """Equalise the grey image's histogram first (more robust to dim rooms; it also amplifies the
     wall's texture, which costs 30-50 % more time)."""
-    search_rows: tuple[float, float] = (0.0, 0.6)
-    """Band of the image searched, as fractions of its height (top, bottom). The camera sits at
-    table height, so the face of a user standing or sitting anywhere in the room is above its
-    horizon (the image's middle); searching the upper 60 % costs 60 % of the full frame. Use
-    (0.0, 1.0) to search everything."""
+    search_rows: tuple[float, float] = (0.0, 0.5)
+    """Band of the image searched, as fractions of its height (top, bottom). The camera sits on
+    the table looking level, so a face above the table (a user standing, or sitting anywhere in
+    the room) projects above its horizon, the image's middle row; searching the upper half costs
+    half of the full frame. Use (0.0, 1.0) to search everything (a tilted camera)."""
 
     def __post_init__(self) -> None:
         if not 0 < self.downscale <= 1:

@@ -38,7 +38,7 @@ def test_the_shipped_photograph_is_a_face(detector: FaceDetector) -> None:
 
 
 def test_recall_over_the_far_range(detector: FaceDetector, renderer: SceneRenderer) -> None:
-    """>= 90 % of rendered faces between 2.0 and 3.2 m (face 49-78 px) are found, at the right place."""
+    """>= 95 % of rendered faces between 2.0 and 3.2 m (face 49-78 px) are found, at the right place."""
     found = total = 0
     for i, d in enumerate(np.linspace(2.0, 3.2, 7)):
         for k, lateral in enumerate((-0.5, 0.0, 0.4)):
@@ -49,7 +49,7 @@ def test_recall_over_the_far_range(detector: FaceDetector, renderer: SceneRender
             boxes = detector.detect(color)
             total += 1
             found += any(iou(b, truth) > 0.4 for b in boxes)
-    assert found / total >= 0.9
+    assert found / total >= 0.95
 
 
 def test_boxes_are_in_input_pixels_whatever_the_downscale(renderer: SceneRenderer) -> None:
@@ -81,7 +81,8 @@ def test_grey_and_bgra_input(detector: FaceDetector, renderer: SceneRenderer) ->
     color, _, _ = renderer.render(SceneState.far(2.4))
     grey = cv2.cvtColor(color, cv2.COLOR_BGR2GRAY)
     bgra = cv2.cvtColor(color, cv2.COLOR_BGR2BGRA)
-    assert detector.detect(grey) and detector.detect(bgra)
+    boxes = detector.detect(color)
+    assert boxes and detector.detect(grey) == boxes and detector.detect(bgra) == boxes
 
 
 def test_too_small_an_image_gives_no_face(detector: FaceDetector) -> None:
