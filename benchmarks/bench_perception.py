@@ -180,6 +180,56 @@ def bench_whole(n: int) -> None:
         print(f"render {name:9s} {summary(ms)}")
 
 
+def bench_sim(ticks: int) -> None:
+    """The camera path of a simulated experiment: one frame per 1 s tick, as ``mini sim paper
+    --perception camera`` runs it, and at faster detector rates."""
+    print("\n## Camera path in a simulation (render + detect per processed frame)")
+    from dms.perception import params_for_frame_rate
+    from dms.user_position import UserPosition
+
+    def state_at(t: float) -> SceneState:
+        phase = t % 240.0  # absent 60 s, far 60 s, seated 90 s, far 30 s
+        if phase < 60:
+            return SceneState.absent()
+        if phase < 120:
+            return SceneState.far(2.8)
+        if phase < 210:
+            return SceneState.near(0.5)
+        return SceneState.far(2.4, lateral_m=0.3)
+
+    class Scene:
+        def scene(self, now: float) -> SceneState:
+            return state_at(now)
+
+    for rate, keep in ((1.0, False), (1.0, True), (5.0, False)):
+        clock = SimulatedClock()
+        camera = FakeCamera(clock=clock)  # the DS325's 30 fps; the loop reads one frame per tick
+        camera.set_frame_source(SceneRenderer(Scene(), info=camera.info))
+        camera.open()
+        det = UserDetector(camera, params_for_frame_rate(None, rate, keep_window_time=keep), clock=clock)
+        n = int(ticks * rate)
+        trace: list[tuple[float, UserPosition]] = []
+        t0 = time.perf_counter()
+        for _ in range(n):
+            clock.advance(1.0 / rate)  # the decision loop's tick
+            now = clock.now()
+            trace.append((now, det.read_position(now)))
+        wall = (time.perf_counter() - t0) / n * 1000.0
+        camera.close()
+        lags = []
+        for change, want in ((60.0, UserPosition.FAR), (120.0, UserPosition.NEAR), (210.0, UserPosition.FAR)):
+            hit = next((t for t, p in trace if t >= change and p is want), None)
+            lags.append(f"{want.value} {hit - change:.0f} s" if hit is not None else f"{want.value} never")
+        frames_370 = 370 * 60 * rate
+        print(
+            f"{rate:4.0f} fps, window {det.fusion.size:2d}: {wall:6.2f} ms per frame ({det.stats.frames} frames, "
+            f"{det.stats.face_frames} with a face, {det.stats.body_frames} with a body) -> 370 simulated min = "
+            f"{frames_370:6.0f} frames, "
+            f"~{frames_370 * wall / 60000.0:5.1f} min of CPU; after a change the position is {', '.join(lags)}"
+        )
+    print("  (30 fps costs the same per frame as 5 fps: 666000 frames for 370 min, see the line above x 6)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repetitions")
@@ -194,6 +244,7 @@ def main() -> None:
     bench_face(n)
     bench_recall()
     bench_whole(n)
+    bench_sim(240)
 
 
 if __name__ == "__main__":

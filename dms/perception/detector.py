@@ -12,6 +12,7 @@ no detection, and is counted in :attr:`UserDetector.stats`.
 from __future__ import annotations
 
 import dataclasses
+import threading
 from dataclasses import dataclass
 
 from dms.perception.body import BodyDetector
@@ -22,6 +23,7 @@ from dms.user_position import Detection, PositionTracker, UserPosition
 from mini_hw.clock import Clock
 from mini_hw.devices.camera import Camera, RGBDFrame
 from mini_hw.errors import DeviceTimeoutError, FrameError, HalError
+from mini_hw.worker import BackgroundWorker
 
 
 @dataclass
@@ -59,6 +61,11 @@ class UserDetector:
 
     Reading waits for the camera's next frame (at most ``read_timeout_s``), as the real DS325
     does; on a :class:`~mini_hw.clock.SimulatedClock` that wait advances the clock.
+
+    On the robot, where the decision loop ticks once a second but the camera gives 30 frames a
+    second, call :meth:`start`: a background thread then processes every frame, and
+    :meth:`read_position` only updates the tracker with the latest fused detection. A bug in the
+    thread (not a camera fault, which is counted) is re-raised by the next :meth:`read_position`.
     """
 
     def __init__(
@@ -82,6 +89,34 @@ class UserDetector:
         self.last_faces: list[Box] = []
         self.last_body = False
         self._last_frame_number: int | None = None
+        self._lock = threading.Lock()
+        self._worker: BackgroundWorker | None = None
+
+    # -- background mode -------------------------------------------------------------------
+    def start(self) -> None:
+        """Process frames continuously in a background thread, at the camera's own rate."""
+        if self._worker is not None and self._worker.alive:
+            return
+        self._worker = BackgroundWorker(self.camera.name, self._background_step, thread_name="user-detector")
+        self._worker.start()
+
+    def stop(self) -> None:
+        """Stop the background thread (idempotent); :meth:`read_position` reads frames again."""
+        if self._worker is not None:
+            self._worker.stop(timeout=max(2.0, 2 * self.params.read_timeout_s))
+            self._worker = None
+
+    @property
+    def running(self) -> bool:
+        """Whether the background thread is processing frames."""
+        return self._worker is not None and self._worker.alive
+
+    def _background_step(self) -> None:
+        before = self.stats.timeouts + self.stats.camera_errors
+        self.step()
+        if self.stats.timeouts + self.stats.camera_errors > before:
+            # A disconnected camera fails at once: back off instead of spinning a core on it.
+            self.clock.sleep(max(self.params.read_timeout_s, 0.05))
 
     # -- results ---------------------------------------------------------------------------
     @property
@@ -96,9 +131,13 @@ class UserDetector:
 
     # -- the loop --------------------------------------------------------------------------
     def read_position(self, now: float) -> UserPosition:
-        """Read and process ``frames_per_read`` frames, then update the tracker at time ``now``."""
-        for _ in range(self.params.frames_per_read):
-            self.step()
+        """Read and process ``frames_per_read`` frames (none when :meth:`start` runs the
+        detector in the background), then update the tracker at time ``now``."""
+        if self._worker is not None:
+            self._worker.raise_if_failed()
+        else:
+            for _ in range(self.params.frames_per_read):
+                self.step()
         return self.tracker.update(self.fusion.detection, now)
 
     def update_position(self, now: float) -> UserPosition:
@@ -139,23 +178,27 @@ class UserDetector:
             if "shape changed" in exc.message:
                 self.body.reset()
             return self._miss(exc)
-        self.stats.frames += 1
-        self.stats.body_frames += body
-        self.stats.face_frames += bool(faces)
-        self.last_body = body
-        self.last_faces = faces
-        return self.fusion.push(body, bool(faces))
+        with self._lock:
+            self.stats.frames += 1
+            self.stats.body_frames += body
+            self.stats.face_frames += bool(faces)
+            self.last_body = body
+            self.last_faces = faces
+            return self.fusion.push(body, bool(faces))
 
     def _miss(self, exc: HalError) -> Detection:
-        self.stats.last_error = str(exc)
-        self.last_body = False
-        self.last_faces = []
-        return self.fusion.push(False, False)
+        with self._lock:
+            self.stats.last_error = str(exc)
+            self.last_body = False
+            self.last_faces = []
+            return self.fusion.push(False, False)
 
     def reset(self) -> None:
-        """Forget everything seen (movement mask, window, tracked position, counters)."""
-        self.body.reset()
-        self.fusion.reset()
-        self.tracker.reset()
-        self.stats = PerceptionStats()
-        self._last_frame_number = None
+        """Forget everything seen (movement mask, window, tracked position, counters). Call it
+        with the background thread stopped."""
+        with self._lock:
+            self.body.reset()
+            self.fusion.reset()
+            self.tracker.reset()
+            self.stats = PerceptionStats()
+            self._last_frame_number = None

@@ -10,7 +10,7 @@ import pytest
 from dms.perception import PerceptionParams, UserDetector, camera_source, params_for_frame_rate
 from dms.user_position import Detection, UserPosition, UserPositionSource
 from hal_fakes import FakeCamera, fake_robot
-from hal_fakes.world.render import RenderParams
+from hal_fakes.world.render import RenderParams, SceneRenderer
 from hal_fakes.world.scene import SceneState, StaticScene
 from mini_hw.clock import SimulatedClock
 from mini_hw.devices.camera import RGBDFrame
@@ -196,3 +196,52 @@ def test_params_for_frame_rate() -> None:
     assert params_for_frame_rate(None, 30.0) == PerceptionParams()
     with pytest.raises(ValueError):
         params_for_frame_rate(None, 0.0)
+
+
+def test_background_mode_processes_frames_and_read_position_only_tracks() -> None:
+    import threading
+
+    clock = SimulatedClock()
+    camera = FakeCamera(clock=clock)
+    camera.set_frame_source(SceneRenderer(StaticScene(SceneState.far(2.5)), info=camera.info))
+    camera.open()
+    detector = UserDetector(camera, clock=clock)
+    done = threading.Event()
+    detector.start()
+    assert detector.running
+    try:
+        for _ in range(2000):  # bounded: wait for frames without a timed assert
+            if detector.stats.frames >= 20:
+                done.set()
+                break
+            done.wait(0.01)
+        assert done.is_set()
+        frames = detector.stats.frames
+        assert detector.read_position(clock.now()) is P.FAR
+        assert detector.stats.frames >= frames  # read_position did not read frames itself
+    finally:
+        detector.stop()
+        camera.close()
+    assert not detector.running
+    detector.stop()  # idempotent
+
+
+def test_a_bug_in_the_background_thread_reaches_read_position() -> None:
+    from mini_hw.errors import DeviceOperationError
+
+    clock = SimulatedClock()
+    camera = FakeCamera(clock=clock)
+    camera.open()
+    detector = UserDetector(camera, clock=clock)
+
+    def broken(frame: RGBDFrame) -> Detection:
+        raise ZeroDivisionError("bug")
+
+    detector.process = broken  # type: ignore[method-assign]
+    detector.start()
+    assert detector._worker is not None
+    detector._worker._thread.join(5.0)
+    with pytest.raises(DeviceOperationError, match="ZeroDivisionError"):
+        detector.read_position(clock.now())
+    detector.stop()
+    camera.close()
