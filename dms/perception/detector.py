@@ -91,6 +91,9 @@ class UserDetector:
         self._last_frame_number: int | None = None
         self._lock = threading.Lock()
         self._worker: BackgroundWorker | None = None
+        fps = camera.info.fps
+        self._read_timeout = p.read_timeout_s + (1.0 / fps if fps > 0 else 0.0)
+        """One frame period plus the allowed lateness."""
 
     # -- background mode -------------------------------------------------------------------
     def start(self) -> None:
@@ -147,7 +150,7 @@ class UserDetector:
     def step(self) -> Detection:
         """Read one frame from the camera and process it; failures count as no detection."""
         try:
-            frame = self.camera.read(timeout=self.params.read_timeout_s)
+            frame = self.camera.read(timeout=self._read_timeout)
         except DeviceTimeoutError as exc:
             self.stats.timeouts += 1
             return self._miss(exc)

@@ -136,7 +136,8 @@ class PerceptionParams:
     confirm_s: float = 10.0
     """Confirmation delay of the sitting / standing-up transitions (section 6.1.2)."""
     read_timeout_s: float = 0.2
-    """How long one camera read may wait for a frame before it counts as a timeout."""
+    """How late a frame may be (beyond one frame period of the camera) before the read counts as
+    a timeout."""
     frames_per_read: int = 1
     """Frames read and processed per :meth:`UserDetector.read_position` call."""
     movement: MovementParams = field(default_factory=MovementParams)

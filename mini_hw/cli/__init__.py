@@ -17,6 +17,7 @@ from mini_hw.errors import ConfigError, HalError
 
 COMMAND_MODULES: list[str] = [
     "mini_hw.cli.devices",
+    "dms.perception.cli",
 ]
 """Modules that contribute subcommands; later layers append theirs."""
 
