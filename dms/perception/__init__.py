@@ -15,7 +15,7 @@ from dms.perception.detector import PerceptionStats, UserDetector
 from dms.perception.face import Box, FaceDetector
 from dms.perception.fusion import FusionWindow
 from dms.perception.params import FaceParams, FusionParams, MovementParams, PerceptionParams, TorsoParams
-from dms.perception.sim import camera_source, params_for_frame_rate
+from dms.perception.sim import camera_source, params_for_frame_rate, visible_detection
 
 __all__ = [
     "BodyDetector",
@@ -36,4 +36,5 @@ __all__ = [
     "change_matrix",
     "grey_code",
     "params_for_frame_rate",
+    "visible_detection",
 ]

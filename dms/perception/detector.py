@@ -44,6 +44,9 @@ class PerceptionStats:
     """Frames rejected as malformed (shape, dtype), counted as a frame with no detection."""
     dropped_frames: int = 0
     """Frames the camera produced that were never read (gaps in ``frame_number``)."""
+    stale_frames: int = 0
+    """The same frame delivered again (same ``frame_number`` and timestamp: a frozen camera),
+    counted as a frame with no detection."""
     last_error: str = ""
     """The message of the last timeout, camera error or bad frame."""
 
@@ -89,6 +92,7 @@ class UserDetector:
         self.last_faces: list[Box] = []
         self.last_body = False
         self._last_frame_number: int | None = None
+        self._last_timestamp: float | None = None
         self._lock = threading.Lock()
         self._worker: BackgroundWorker | None = None
         fps = camera.info.fps
@@ -168,9 +172,15 @@ class UserDetector:
         A malformed frame (wrong shape or dtype, not arrays) counts as no detection and as a bad
         frame; an all-invalid depth map or NaN in a float depth map is simply "no body".
         """
-        if self._last_frame_number is not None and frame.frame_number > self._last_frame_number + 1:
-            self.stats.dropped_frames += frame.frame_number - self._last_frame_number - 1
+        last = self._last_frame_number
+        if last is not None and frame.frame_number == last and frame.timestamp == self._last_timestamp:
+            self.stats.stale_frames += 1
+            return self._miss(FrameError(self.camera.name, f"frame {last} delivered again (frozen camera?)"))
+        if last is not None and frame.frame_number > last + 1:
+            self.stats.dropped_frames += frame.frame_number - last - 1
+        # A smaller frame number is a restarted camera: counting simply starts again.
         self._last_frame_number = frame.frame_number
+        self._last_timestamp = frame.timestamp
         try:
             depth = frame.depth
             conf = frame.confidence
@@ -189,7 +199,7 @@ class UserDetector:
             self.last_faces = faces
             return self.fusion.push(body, bool(faces))
 
-    def _miss(self, exc: HalError) -> Detection:
+    def _miss(self, exc: Exception) -> Detection:
         with self._lock:
             self.stats.last_error = str(exc)
             self.last_body = False
@@ -205,3 +215,4 @@ class UserDetector:
             self.tracker.reset()
             self.stats = PerceptionStats()
             self._last_frame_number = None
+            self._last_timestamp = None

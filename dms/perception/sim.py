@@ -15,15 +15,18 @@ the parameters to that rate; see ``docs/perception.md`` for what it changes and 
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import TYPE_CHECKING, Any
 
 from dms.perception.detector import UserDetector
-from dms.perception.params import PerceptionParams
+from dms.perception.face import FaceDetector
+from dms.perception.params import FaceParams, PerceptionParams
+from dms.user_position import Detection
 from mini_hw.clock import Clock
 
 if TYPE_CHECKING:
-    from hal_fakes.world.render import RenderParams
-    from hal_fakes.world.scene import SceneProvider
+    from hal_fakes.world.render import RenderParams, SceneRenderer
+    from hal_fakes.world.scene import SceneProvider, SceneState
 
 PAPER_FPS = 30.0
 """The rate the paper's frame counts refer to (the DS325's)."""
@@ -86,3 +89,27 @@ def camera_source(
         p = params_for_frame_rate(p, frame_rate, keep_window_time=keep_window_time)
     set_source(SceneRenderer(scene, info=camera.info, seed=seed, params=render))
     return UserDetector(camera, p, clock=clock if clock is not None else robot.clock)
+
+
+def visible_detection(renderer: SceneRenderer, state: SceneState, params: PerceptionParams | None = None) -> Detection:
+    """What a correct detector reports, once its windows have filled, for ``state`` drawn by
+    ``renderer``: ``NEAR`` when the torso is within the depth range, else ``FAR`` when a face at
+    least :attr:`FaceDetector.min_detectable_px` wide is in view, else ``NONE``.
+
+    The tests compare the detector with it; a simulation's fast "oracle" source can use it to see
+    exactly what the camera path can see (same boundaries, no detector cost).
+    """
+    if not state.present:
+        return Detection.NONE
+    if renderer.torso_in_depth(state):
+        return Detection.NEAR
+    box = renderer.face_box(state)
+    face = (params or PerceptionParams()).face
+    if box is not None and box[2] >= _min_face_px(face):
+        return Detection.FAR
+    return Detection.NONE
+
+
+@functools.lru_cache(maxsize=16)
+def _min_face_px(face: FaceParams) -> int:
+    return FaceDetector(face).min_detectable_px

@@ -6,7 +6,7 @@ import bisect
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-from dms.perception import PerceptionParams, UserDetector, params_for_frame_rate
+from dms.perception import PerceptionParams, UserDetector, params_for_frame_rate, visible_detection
 from dms.user_position import Detection, UserPosition
 from hal_fakes import FakeCamera
 from hal_fakes.camera import FakeCameraParams
@@ -46,18 +46,6 @@ class ScriptedScene:
 
     def changes(self) -> list[float]:
         return [s for s, _ in self.segments]
-
-
-def truth_detection(renderer: SceneRenderer, state: SceneState, min_face_px: int) -> Detection:
-    """What a correct detector should report for ``state`` rendered by ``renderer``."""
-    if not state.present:
-        return Detection.NONE
-    if renderer.torso_in_depth(state):
-        return Detection.NEAR
-    box = renderer.face_box(state)
-    if box is not None and box[2] >= min_face_px:
-        return Detection.FAR
-    return Detection.NONE
 
 
 STEADY = {Detection.NONE: UserPosition.ABSENT, Detection.FAR: UserPosition.FAR, Detection.NEAR: UserPosition.NEAR}
@@ -111,7 +99,6 @@ def run_scene(
     detector = UserDetector(camera, p, clock=clock)
     settle = settle_s if settle_s is not None else p.confirm_s + 2 * p.fusion.window / fps + 1.0
     changes = scene.changes()
-    min_face = detector.face.min_detectable_px
     times: list[float] = []
     positions: list[UserPosition] = []
     truths: list[UserPosition] = []
@@ -124,7 +111,7 @@ def run_scene(
         now = clock.now()
         positions.append(detector.update_position(now))
         state = scene.scene(now)
-        truths.append(STEADY[truth_detection(renderer, state, min_face)])
+        truths.append(STEADY[visible_detection(renderer, state, p)])
         times.append(now)
         recent = any(0 <= now - c < settle for c in changes)
         moving = any(a <= now <= b + settle for a, b in transitions)

@@ -6,8 +6,17 @@ import collections
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from dms.perception import PerceptionParams, UserDetector, camera_source, params_for_frame_rate
+from dms.perception import (
+    FaceParams,
+    PerceptionParams,
+    UserDetector,
+    camera_source,
+    params_for_frame_rate,
+    visible_detection,
+)
 from dms.user_position import Detection, UserPosition, UserPositionSource
 from hal_fakes import FakeCamera, fake_robot
 from hal_fakes.world.render import RenderParams, SceneRenderer
@@ -141,6 +150,28 @@ def test_bad_frames_are_counted_as_no_detection() -> None:
     assert "shape" in detector.stats.last_error or "dtype" in detector.stats.last_error
 
 
+def test_a_frozen_camera_is_stale_not_a_user() -> None:
+    clock = SimulatedClock()
+    camera = FakeCamera(clock=clock)
+    camera.set_frame_source(SceneRenderer(StaticScene(SceneState.far(2.5)), info=camera.info))
+    camera.open()
+    detector = UserDetector(camera, clock=clock)
+    for _ in range(20):
+        detector.read_position(clock.now())
+    assert detector.position is P.FAR
+    camera.inject_fault("frozen")
+    for _ in range(20):
+        detector.read_position(clock.now())
+    assert detector.stats.stale_frames == 20 and "frozen" in detector.stats.last_error
+    assert detector.detection is Detection.NONE
+    camera.clear_fault()
+    camera.close()
+    camera.open()  # a restarted camera numbers its frames from 0 again: not stale, not dropped
+    detector.read_position(clock.now())
+    assert detector.stats.stale_frames == 20 and detector.stats.dropped_frames == 0
+    assert detector.stats.frames == 21
+
+
 def test_process_accepts_float_depth_with_nan() -> None:
     clock = SimulatedClock()
     camera = FakeCamera(clock=clock)
@@ -245,3 +276,51 @@ def test_a_bug_in_the_background_thread_reaches_read_position() -> None:
         detector.read_position(clock.now())
     detector.stop()
     camera.close()
+
+
+EVENTS = st.sampled_from(["frame", "timeout", "disconnect", "frozen", "bad_shape", "bad_dtype", "blank", "skip"])
+
+
+@settings(max_examples=25, deadline=None)
+@given(events=st.lists(EVENTS, min_size=1, max_size=25))
+def test_any_sequence_of_faults_and_bad_frames_never_stops_the_loop(events: list[str]) -> None:
+    """Whatever the camera does, each step is counted exactly once and the answer is a position."""
+    clock = SimulatedClock()
+    camera = FakeCamera(clock=clock)
+    camera.open()
+    detector = UserDetector(camera, clock=clock)
+    for event in events:
+        camera.clear_fault()
+        if event in ("timeout", "disconnect", "frozen"):
+            camera.inject_fault(event)  # type: ignore[arg-type]
+        elif event == "bad_shape":
+            camera.push_frame(depth=np.zeros((10, 10), np.uint16))
+        elif event == "bad_dtype":
+            camera.push_frame(color=np.zeros((720, 1280, 3), np.uint16))  # type: ignore[arg-type]
+        elif event == "blank":
+            camera.push_frame()
+        elif event == "skip":
+            clock.advance(0.5)
+        assert isinstance(detector.read_position(clock.now()), UserPosition)
+    s = detector.stats
+    assert s.frames + s.timeouts + s.camera_errors + s.bad_frames + s.stale_frames == len(events)
+    assert s.timeouts == events.count("timeout") and s.camera_errors == events.count("disconnect")
+    # A frozen camera repeats its last frame: a bad one again, or a stale good one.
+    assert s.bad_frames + s.stale_frames >= events.count("bad_shape") + events.count("bad_dtype")
+    assert s.stale_frames <= events.count("frozen")
+    assert len(detector.fusion) == min(len(events), 15)
+    camera.close()
+
+
+def test_visible_detection_boundaries() -> None:
+    r = SceneRenderer(StaticScene())
+    assert visible_detection(r, SceneState.absent()) is Detection.NONE
+    assert visible_detection(r, SceneState.near(0.5)) is Detection.NEAR
+    assert visible_detection(r, SceneState.far(1.2)) is Detection.NEAR  # standing close: torso in depth
+    assert visible_detection(r, SceneState.far(1.7)) is Detection.NONE  # head above the view, torso too far
+    assert visible_detection(r, SceneState.far(3.0)) is Detection.FAR
+    assert visible_detection(r, SceneState.far(4.0)) is Detection.NONE  # face below 48 px
+    bigger = PerceptionParams(face=FaceParams(downscale=1.0, min_size_px=24))
+    assert visible_detection(r, SceneState.far(4.0), bigger) is Detection.FAR
+    away = SceneState(present=True, distance_m=2.5, facing=False)
+    assert visible_detection(r, away) is Detection.NONE
