@@ -86,6 +86,8 @@ def run_scene(
 ) -> Run:
     """Run the detector on the rendered scene for ``duration_s`` simulated seconds.
 
+    ``params`` are used as given; without them, the defaults adapted to ``fps``.
+
     A frame counts for agreement unless it lies within ``settle_s`` after a scene change (default:
     the confirmation delay plus twice the window's duration plus 1 s) or inside one of the
     ``transitions`` intervals (a user walking, whose truth is ambiguous).
@@ -95,7 +97,7 @@ def run_scene(
     renderer = SceneRenderer(scene, info=camera.info, seed=seed, params=render)
     camera.set_frame_source(renderer)
     camera.open()
-    p = params_for_frame_rate(params or PerceptionParams(), fps)
+    p = params if params is not None else params_for_frame_rate(PerceptionParams(), fps)
     detector = UserDetector(camera, p, clock=clock)
     settle = settle_s if settle_s is not None else p.confirm_s + 2 * p.fusion.window / fps + 1.0
     changes = scene.changes()

@@ -324,3 +324,22 @@ def test_visible_detection_boundaries() -> None:
     assert visible_detection(r, SceneState.far(4.0), bigger) is Detection.FAR
     away = SceneState(present=True, distance_m=2.5, facing=False)
     assert visible_detection(r, away) is Detection.NONE
+
+
+@pytest.mark.parametrize("keep_window_time", [False, True])
+def test_the_simulations_one_frame_per_second(keep_window_time: bool) -> None:
+    """The rate recommended for ``mini sim paper --perception camera``: one frame per 1 s tick."""
+    scene = (
+        ScriptedScene()
+        .at(0, SceneState.absent())
+        .at(60, SceneState.far(2.8))
+        .at(120, SceneState.near(0.5))
+        .at(210, SceneState.far(2.4, lateral_m=0.3))
+        .at(270, SceneState.absent())
+    )
+    params = params_for_frame_rate(None, 1.0, keep_window_time=keep_window_time)
+    # Reported ~11 s (15-frame window) or ~3 s (3-frame window) late, then 10 s of confirmation.
+    settle = 23.0 if not keep_window_time else 15.0
+    run = run_scene(scene, 300, fps=1.0, params=params, settle_s=settle)
+    assert run.agreement() >= 0.99, run.disagreements()
+    assert sum(run.counted) > 150
