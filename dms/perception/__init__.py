@@ -16,10 +16,12 @@ from dms.perception.face import Box, FaceDetector
 from dms.perception.fusion import FusionWindow
 from dms.perception.params import FaceParams, FusionParams, MovementParams, PerceptionParams, TorsoParams
 from dms.perception.sim import camera_source, params_for_frame_rate, visible_detection
+from dms.user_position import Detection, PositionTracker, UserPosition
 
 __all__ = [
     "BodyDetector",
     "Box",
+    "Detection",
     "FaceDetector",
     "FaceParams",
     "FusionParams",
@@ -28,10 +30,12 @@ __all__ = [
     "MovementParams",
     "PerceptionParams",
     "PerceptionStats",
+    "PositionTracker",
     "TorsoCandidates",
     "TorsoDetector",
     "TorsoParams",
     "UserDetector",
+    "UserPosition",
     "camera_source",
     "change_matrix",
     "grey_code",
