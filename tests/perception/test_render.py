@@ -131,3 +131,13 @@ def test_renders_as_the_fake_cameras_frame_source() -> None:
 def test_bad_render_params(kwargs: dict[str, float]) -> None:
     with pytest.raises(ValueError):
         RenderParams(**kwargs)  # type: ignore[arg-type]
+
+
+def test_other_camera_sizes_follow_the_camera_info() -> None:
+    info = CameraInfo(color_size=(640, 480), depth_size=(160, 120))
+    r = SceneRenderer(StaticScene(), info=info)
+    color, depth, conf = r.render(SceneState.near(0.5))
+    assert color.shape == (480, 640, 3) and depth.shape == (120, 160) and conf.shape == (120, 160)
+    assert ((depth > 380) & (depth < 800)).mean() > 0.25
+    box = r.face_box(SceneState.far(2.5))
+    assert box is not None and box[2] < SceneRenderer(StaticScene()).face_box(SceneState.far(2.5))[2]  # type: ignore[index]
