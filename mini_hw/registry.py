@@ -22,13 +22,23 @@ ENTRY_POINT_GROUP = "mini_hw.drivers"
 
 BUILTIN_DRIVERS: dict[str, dict[str, str]] = {
     "camera": {"fake": "hal_fakes.camera:FakeCamera"},
-    "touch": {"fake": "hal_fakes.touch:FakeTouchSensors"},
-    "voice": {"fake": "hal_fakes.voice:FakeVoiceActivity"},
-    "leds": {"fake": "hal_fakes.leds:FakeLeds"},
-    "eyes": {"fake": "hal_fakes.eyes:FakeEyes"},
-    "servos": {"fake": "hal_fakes.servos:FakeServos"},
+    "touch": {"fake": "hal_fakes.touch:FakeTouchSensors", "bodyboard": "drivers.bodyboard.touch:CanTouchSensors"},
+    "voice": {
+        "fake": "hal_fakes.voice:FakeVoiceActivity",
+        "webrtcvad": "drivers.audio.microphone:WebRtcVoiceActivity",
+        "silero": "drivers.audio.microphone:SileroVoiceActivity",
+    },
+    "leds": {"fake": "hal_fakes.leds:FakeLeds", "bodyboard": "drivers.bodyboard.leds:CanLeds"},
+    "eyes": {
+        "fake": "hal_fakes.eyes:FakeEyes",
+        "goldelox": "drivers.goldelox.eyes:GoldeloxEyes",
+    },
+    "servos": {
+        "fake": "hal_fakes.servos:FakeServos",
+        "dynamixel": "drivers.dynamixel.servos:DynamixelServos",
+    },
     "tablet": {"fake": "hal_fakes.tablet:FakeTablet"},
-    "speaker": {"fake": "hal_fakes.speaker:FakeSpeaker"},
+    "speaker": {"fake": "hal_fakes.speaker:FakeSpeaker", "espeak": "drivers.speaker.espeak:EspeakSpeaker"},
 }
 """Driver name -> ``module:Class`` for each device kind. Later drivers add their lines here."""
 
