@@ -49,3 +49,15 @@ def test_bad_values_name_the_key(table: dict[str, object], key: str) -> None:
     with pytest.raises(ConfigError) as err:
         cfg.section("perception", PerceptionParams)
     assert "robot.toml" in str(err.value) and key in str(err.value)
+
+
+def test_the_documented_table_parses_and_equals_the_defaults() -> None:
+    import re
+    import tomllib
+    from pathlib import Path
+
+    doc = (Path(__file__).parents[2] / "docs" / "perception.md").read_text(encoding="utf-8")
+    block = re.search(r"```toml\n(\[perception\].*?)```", doc, re.S)
+    assert block is not None
+    cfg = parse_config(tomllib.loads(block.group(1)), source="docs/perception.md")
+    assert cfg.section("perception", PerceptionParams) == PerceptionParams()
