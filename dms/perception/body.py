@@ -89,10 +89,18 @@ class MovementFilter:
         return np.where(mask > 0, depth_mm, np.uint16(0))
 
 
-def change_matrix(depth_mm: npt.NDArray[np.uint16], theta_mm: float) -> npt.NDArray[np.int8]:
+def change_matrix(
+    depth_mm: npt.NDArray[np.uint16], theta_mm: float, *, far_beyond_border: bool = False
+) -> npt.NDArray[np.int8]:
     """The paper's change matrix C, shape ``(h, w - 1)``: entry ``[r, i]`` compares pixels ``i`` and
     ``i + 1`` of row ``r``: +1 where the depth falls by more than ``theta_mm``, -1 where it rises
-    by more, 0 otherwise. Invalid (0) pixels count as far away."""
+    by more, 0 otherwise. Invalid (0) pixels count as far away.
+
+    With ``far_beyond_border`` the row is first padded with one far pixel on each side, so the
+    matrix is ``(h, w + 1)`` and entry ``[r, i]`` compares padded pixels ``i`` and ``i + 1``
+    (image pixels ``i - 1`` and ``i``)."""
+    if far_beyond_border:
+        depth_mm = np.pad(depth_mm, ((0, 0), (1, 1)))
     z = depth_mm.astype(np.int16)  # valid depths are <= max range, far below 32767
     z[depth_mm == 0] = _FAR_MM
     z[depth_mm > _FAR_MM] = _FAR_MM
@@ -133,7 +141,8 @@ class TorsoDetector:
 
     def candidates(self, depth_mm: npt.NDArray[np.uint16]) -> TorsoCandidates:
         """Every fall-then-rise span at least ``min_width_px`` wide, all rows at once."""
-        c = change_matrix(depth_mm, self.params.theta_change_m * 1000.0)
+        pad = self.params.far_beyond_border
+        c = change_matrix(depth_mm, self.params.theta_change_m * 1000.0, far_beyond_border=pad)
         w1 = c.shape[1]
         flat = np.flatnonzero(c)
         if flat.size < 2:
@@ -146,7 +155,8 @@ class TorsoDetector:
         # The fall between pixels a and a+1, the rise between b and b+1: the near span is a+1..b.
         width = cols[1:] - cols[:-1]
         keep = pair & (width >= self.params.min_width_px)
-        return TorsoCandidates(rows[:-1][keep], cols[:-1][keep] + 1, cols[1:][keep])
+        shift = 1 if pad else 0  # padded columns are one to the right of the image's
+        return TorsoCandidates(rows[:-1][keep], cols[:-1][keep] + 1 - shift, cols[1:][keep] - shift)
 
     def detect(self, depth_mm: npt.NDArray[np.uint16]) -> bool:
         """True when at least ``min_rows`` rows hold a candidate."""

@@ -58,6 +58,12 @@ class TorsoParams:
     min_rows: int = 5
     """Rows that must hold a candidate for the frame to count as a body (ours: rejects a single
     noisy row; the paper does not say how candidates are aggregated)."""
+    far_beyond_border: bool = False
+    """Treat what lies beyond the image's left and right borders as far away, like an invalid
+    pixel, so a torso partly out of the view (a user sitting off-centre) or filling its width
+    still starts with a fall and ends with a rise (ours). Off by default: then every surface that
+    reaches both borders (the table, when the robot's own movement shakes the camera) would be a
+    candidate too; the paper's rule needs both edges in the image."""
 
     def __post_init__(self) -> None:
         if not self.theta_change_m > 0:

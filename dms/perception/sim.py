@@ -93,18 +93,23 @@ def camera_source(
 
 def visible_detection(renderer: SceneRenderer, state: SceneState, params: PerceptionParams | None = None) -> Detection:
     """What a correct detector reports, once its windows have filled, for ``state`` drawn by
-    ``renderer``: ``NEAR`` when the torso is within the depth range, else ``FAR`` when a face at
-    least :attr:`FaceDetector.min_detectable_px` wide is in view, else ``NONE``.
+    ``renderer``: ``NEAR`` when the torso is within the depth range and at least ``min_width_px``
+    of it in the view, else ``FAR`` when a face at least
+    :attr:`FaceDetector.min_detectable_px` wide is in view, else ``NONE``.
 
     The tests compare the detector with it; a simulation's fast "oracle" source can use it to see
     exactly what the camera path can see (same boundaries, no detector cost).
     """
     if not state.present:
         return Detection.NONE
+    p = params or PerceptionParams()
     if renderer.torso_in_depth(state):
-        return Detection.NEAR
+        left, right = renderer.torso_columns(state)
+        visible = min(right, renderer.info.depth_size[0]) - max(left, 0.0)
+        if visible >= p.torso.min_width_px:
+            return Detection.NEAR
     box = renderer.face_box(state)
-    face = (params or PerceptionParams()).face
+    face = p.face
     if box is not None and box[2] >= _min_face_px(face):
         return Detection.FAR
     return Detection.NONE

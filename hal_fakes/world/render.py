@@ -215,6 +215,16 @@ class SceneRenderer:
         """Whether the user's torso front is within the depth sensor's range for ``state``."""
         return state.present and state.distance_m * 1000.0 <= self.info.depth_range_mm[1]
 
+    def torso_columns(self, state: SceneState) -> tuple[float, float]:
+        """Depth-image columns of the torso's left and right edges for ``state`` (before sway);
+        values outside ``0..width`` mean the edge is out of the view."""
+        p = self.params
+        z = state.distance_m + p.torso_depth_m / 2.0
+        x = -state.lateral_m
+        dw = self.info.depth_size[0]
+        half = p.torso_width_m / 2.0
+        return (dw / 2.0 + self._dfx * (x - half) / z, dw / 2.0 + self._dfx * (x + half) / z)
+
     # -- colour ----------------------------------------------------------------------------
     def _colour_backgrounds(self, rng: np.random.Generator) -> list[npt.NDArray[np.uint8]]:
         """A few noisy copies of the static room (so per-frame noise costs a copy, not a draw)."""

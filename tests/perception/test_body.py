@@ -190,3 +190,26 @@ def test_filter_output_is_a_subset_of_the_valid_input(values: list[int], tau: in
         assert out.dtype == np.uint16 and out.shape == frame.shape
         assert np.all((out == 0) | (out == frame))
         assert f.mask is not None and int(f.mask.max()) <= 3
+
+
+@settings(max_examples=40, deadline=None)
+@given(x0=st.integers(-100, 250), width=st.integers(30, 330))
+def test_far_beyond_border_finds_torsos_cut_by_the_image_edge(x0: int, width: int) -> None:
+    a, b = max(x0, 0), min(x0 + width, W)
+    if b - a < 30:
+        return
+    depth = frame_with_box(a, b)
+    strict = TorsoDetector(TorsoParams(min_rows=1))
+    padded = TorsoDetector(TorsoParams(min_rows=1, far_beyond_border=True))
+    cut = a == 0 or b == W
+    assert strict.detect(depth) is not cut
+    cand = padded.candidates(depth)
+    assert len(cand) == 140
+    assert set(cand.starts.tolist()) == {a} and set(cand.ends.tolist()) == {b - 1}
+
+
+def test_padded_change_matrix_shape() -> None:
+    depth = frame_with_box(0, W)
+    c = change_matrix(depth, 300.0, far_beyond_border=True)
+    assert c.shape == (H, W + 1)
+    assert c[100, 0] == 1 and c[100, -1] == -1 and c[0, 0] == 0

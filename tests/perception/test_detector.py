@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import collections
+import dataclasses
 
 import numpy as np
 import pytest
@@ -343,3 +344,19 @@ def test_the_simulations_one_frame_per_second(keep_window_time: bool) -> None:
     run = run_scene(scene, 300, fps=1.0, params=params, settle_s=settle)
     assert run.agreement() >= 0.99, run.disagreements()
     assert sum(run.counted) > 150
+
+
+def test_a_user_sitting_off_centre_is_found_reliably_with_far_beyond_border() -> None:
+    scene = ScriptedScene().at(0, SceneState.absent()).at(1, SceneState.near(0.5, lateral_m=0.3))
+    clean = RenderParams(dropout=0.0, edge_dropout=0.0)  # no holes inside the torso
+    left, right = SceneRenderer(scene, params=clean).torso_columns(SceneState.near(0.5, lateral_m=0.3))
+    assert left < 0 < right < 320  # the torso's left edge (robot's left) is out of the view
+    # The paper's rule needs a fall and a rise: with the left edge out of view only holes left by
+    # the movement filter give it a fall, so the body comes and goes.
+    strict = run_scene(scene, 24, fps=10, settle_s=13, render=clean)
+    assert strict.agreement() < 0.9
+    padded_params = params_for_frame_rate(
+        PerceptionParams(torso=dataclasses.replace(PerceptionParams().torso, far_beyond_border=True)), 10.0
+    )
+    padded = run_scene(scene, 24, fps=10, settle_s=13, params=padded_params, render=clean)
+    assert padded.positions[-1] is P.NEAR and padded.agreement() >= 0.99
