@@ -62,8 +62,8 @@ class UserDetector:
     returns the tracked position. :meth:`process` handles one frame already read (for recorded
     data or a custom capture loop). The camera must be open.
 
-    Reading waits for the camera's next frame (at most ``read_timeout_s``), as the real DS325
-    does; on a :class:`~mini_hw.clock.SimulatedClock` that wait advances the clock.
+    Reading waits for the camera's next frame (at most one frame period plus ``read_timeout_s``),
+    as on the real DS325; on a :class:`~mini_hw.clock.SimulatedClock` that wait advances the clock.
 
     On the robot, where the decision loop ticks once a second but the camera gives 30 frames a
     second, call :meth:`start`: a background thread then processes every frame, and
