@@ -282,7 +282,7 @@ class SceneRenderer:
             cv2.fillPoly(color, [np.round(pts).astype(np.int32)], shirt)
             # Folds of the shirt, so it is not a flat patch.
             step = max(int((u1 - u0) / 9), 3)
-            for u in range(int(u0) + step, int(u1), step):
+            for u in range(int(u0) + step, int(u1) - step // 3, step):
                 cv2.line(color, (u, int(v_top + (u1 - u0) * 0.2)), (u + step // 3, int(v_bottom)), (130, 60, 35), 2)
         if not state.present:
             return
@@ -290,6 +290,8 @@ class SceneRenderer:
         side = self._cfx * p.face_box_m / z_front
         hx = cw / 2.0 + self._cfx * xc / z_front
         hy = ch / 2.0 - self._cfy * height / z_front
+        if hy + side / 2 < 0:
+            return  # the head is above the view (seated close): only the shirt is seen
         if not state.facing:
             cv2.ellipse(
                 color, (round(hx), round(hy)), (round(side * 0.75), round(side * 0.95)), 0, 0, 360, (40, 60, 90), -1
