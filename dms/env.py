@@ -124,7 +124,8 @@ class MiniDmsEnv:
                                    seated_distance_m=self.sim.seated_distance_m)  # fmt: skip
         self._user.robot_utterances = frozenset(self.params.behaviours.attract_attention.utterances)
         source = make_position_source(self.perception, self._robot, self._user, self._clock,
-                                      confirm_s=self.params.confirm_s)  # fmt: skip
+                                      confirm_s=self.params.confirm_s, frame_rate=1.0 / self.params.tick_s,
+                                      seed=seed)  # fmt: skip
         self._loop = DmsLoop(self._robot, source, self.params, policies=PolicyBook(self.params),
                              user_id=self.profile_name, rng=random.Random(seed * 2), advance_schedule=False,
                              external_decisions=True)  # fmt: skip

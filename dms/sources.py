@@ -56,11 +56,16 @@ def make_position_source(
     *,
     confirm_s: float = 10.0,
     perception_params: Any = None,
+    frame_rate: float | None = None,
+    seed: int = 0,
 ) -> UserPositionSource:
     """Build the position source called ``kind`` (one of :data:`POSITION_SOURCE_KINDS`).
 
     ``scene_provider`` is the simulated world (needed by ``oracle``, and by ``camera`` on the fake
-    robot, whose frames are rendered from it; ``None`` on the real robot).
+    robot, whose frames are rendered from it; ``None`` on the real robot). ``frame_rate`` is how
+    many frames per second of clock time the detector will really process (in a simulation that
+    reads one frame per tick: ``1 / tick_s``); the frame-counted perception settings are adapted
+    to it (:func:`dms.perception.sim.params_for_frame_rate`). ``seed`` seeds the rendered sensor noise.
     """
     if kind == "oracle":
         if scene_provider is None:
@@ -74,21 +79,12 @@ def make_position_source(
                 f"perception 'camera' needs the dms.perception package, which is not installed: {exc}"
             ) from None
         if scene_provider is not None:
-            _install_renderer(robot, scene_provider)
+            simulated: UserPositionSource = perception.camera_source(
+                robot, scene_provider, clock, perception_params, seed=seed, frame_rate=frame_rate
+            )
+            return simulated
+        if frame_rate is not None:
+            perception_params = perception.params_for_frame_rate(perception_params, frame_rate)
         detector: UserPositionSource = perception.UserDetector(robot.camera, perception_params, clock=clock)
         return detector
     raise ValueError(f"unknown perception {kind!r} (known: {', '.join(POSITION_SOURCE_KINDS)})")
-
-
-def _install_renderer(robot: Robot, scene_provider: SceneProvider) -> None:
-    """Make the fake camera show the simulated scene (hal_fakes.world's renderer)."""
-    try:
-        renderer_cls = importlib.import_module("hal_fakes.world.render").SceneRenderer
-    except (ImportError, AttributeError) as exc:
-        raise ValueError(
-            f"perception 'camera' on the fake robot needs hal_fakes.world.render.SceneRenderer: {exc}"
-        ) from None
-    set_source = getattr(robot.camera, "set_frame_source", None)
-    if set_source is None:
-        raise ValueError("perception 'camera' with a simulated scene needs the fake camera (set_frame_source)")
-    set_source(renderer_cls(scene_provider, info=robot.camera.info))
