@@ -14,9 +14,31 @@ from mini_hw.config import load_config
 
 CONFIGS = Path(__file__).resolve().parents[3] / "configs"
 
+NOT_SERIAL = ("touch", "leds", "voice", "speaker")
+"""Tables of mini.toml that need the CAN bus and a sound card; these tests are about the serial
+devices, so those tables are dropped (their drivers have their own tests on emulators)."""
+
+
+def serial_part(text: str) -> str:
+    """``text`` (a TOML document) without the tables in :data:`NOT_SERIAL`."""
+    kept: list[str] = []
+    skipping = False
+    for line in text.splitlines():
+        stripped = line.strip()
+        if stripped.startswith("[") and not stripped.startswith("[["):
+            table = stripped.strip("[]").split(".")[0]
+            skipping = table in NOT_SERIAL
+        if not skipping:
+            kept.append(line)
+    return "\n".join(kept) + "\n"
+
 
 def test_example_configs_are_valid_and_agree() -> None:
     robot = load_config(CONFIGS / "mini.toml")
+    assert {k: robot.devices[k].driver for k in NOT_SERIAL} == {
+        "touch": "bodyboard", "leds": "bodyboard", "voice": "webrtcvad", "speaker": "espeak"
+    }
+    assert {d.driver for k, d in robot.devices.items() if k in ("camera", "tablet")} == {"fake"}
     emulated = load_config(CONFIGS / "mini-emulated.toml")
     assert robot.devices["servos"].driver == "dynamixel" and robot.devices["eyes"].driver == "goldelox"
     for kind in ("servos", "eyes"):
@@ -30,7 +52,7 @@ def test_example_configs_are_valid_and_agree() -> None:
 def test_mini_devices_pings_servos_and_queries_eyes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     data = tomllib.loads((CONFIGS / "mini.toml").read_text())
     links = {"servos": tmp_path / "servos", "left": tmp_path / "eye-left", "right": tmp_path / "eye-right"}
-    text = (CONFIGS / "mini.toml").read_text()
+    text = serial_part((CONFIGS / "mini.toml").read_text())
     text = text.replace(data["servos"]["port"], str(links["servos"]))
     text = text.replace(data["eyes"]["left_port"], str(links["left"]))
     text = text.replace(data["eyes"]["right_port"], str(links["right"]))
@@ -61,7 +83,7 @@ def test_robot_with_the_serial_drivers_rests_and_releases_on_close(tmp_path: Pat
 
     links = {"servos": tmp_path / "servos", "left": tmp_path / "eye-left", "right": tmp_path / "eye-right"}
     data = tomllib.loads((CONFIGS / "mini.toml").read_text())
-    text = (CONFIGS / "mini.toml").read_text()
+    text = serial_part((CONFIGS / "mini.toml").read_text())
     text = text.replace(data["servos"]["port"], str(links["servos"]))
     text = text.replace(data["eyes"]["left_port"], str(links["left"]))
     text = text.replace(data["eyes"]["right_port"], str(links["right"]))
