@@ -11,7 +11,7 @@ import threading
 from dataclasses import dataclass
 from typing import Any
 
-from drivers.bodyboard.link import BodyBoardLink, BusParams, LinkStats, acquire_link, release_link
+from drivers.bodyboard.link import BodyBoardLink, BusParams, LinkedDevice, LinkStats, acquire_link
 from mini_hw.clock import Clock
 from mini_hw.device import DeviceHealth
 from mini_hw.devices.leds import RGB, CheekSide, Leds
@@ -27,7 +27,7 @@ class CanLedParams(BusParams):
         self.check_bus_params()
 
 
-class CanLeds(Leds):
+class CanLeds(LinkedDevice, Leds):
     """Driver ``"bodyboard"`` for the leds slot. Thread-safe (the speaker drives the mouth from its
     own thread while the decision loop sets the heart)."""
 
@@ -42,18 +42,6 @@ class CanLeds(Leds):
 
     def _open(self) -> None:
         self._link = acquire_link(self.params, self.clock, self.name, self)
-
-    def _close(self) -> None:
-        link, self._link = self._link, None
-        if link is not None:
-            release_link(link, self)
-
-    def _require_link(self) -> BodyBoardLink:
-        link = self._link
-        if link is None:
-            raise DeviceClosedError(self.name, "device is not open (call open() first)")
-        link.raise_if_failed()
-        return link
 
     # -- listener callbacks ------------------------------------------------------------------
     def on_touch_status(self, mask: int, t: float) -> None:

@@ -41,8 +41,9 @@ from drivers.bodyboard.protocol import (
     TouchStatus,
 )
 from mini_hw.clock import Clock
-from mini_hw.device import DeviceHealth
+from mini_hw.device import Device, DeviceHealth
 from mini_hw.errors import (
+    DeviceClosedError,
     DeviceDisconnectedError,
     DeviceInitError,
     DeviceOperationError,
@@ -580,3 +581,22 @@ def open_links() -> list[BodyBoardLink]:
     """Links currently open (for diagnostics and tests)."""
     with _REGISTRY.lock:
         return list(_REGISTRY.links.values())
+
+
+class LinkedDevice(Device):
+    """What the touch and LED drivers share: the board's link, released on close."""
+
+    _link: BodyBoardLink | None = None
+
+    def _close(self) -> None:
+        link, self._link = self._link, None
+        if link is not None:
+            release_link(link, self)  # type: ignore[arg-type]
+
+    def _require_link(self) -> BodyBoardLink:
+        """The open link (re-raising a failure of its reader thread)."""
+        link = self._link
+        if link is None:
+            raise DeviceClosedError(self.name, "device is not open (call open() first)")
+        link.raise_if_failed()
+        return link

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from drivers.bodyboard.debounce import PadDebouncer
-from drivers.bodyboard.link import BodyBoardLink, BusParams, LinkStats, acquire_link, release_link
+from drivers.bodyboard.link import BodyBoardLink, BusParams, LinkedDevice, LinkStats, acquire_link, release_link
 from drivers.bodyboard.protocol import MAX_PADS
 from mini_hw.clock import Clock
 from mini_hw.device import DeviceHealth
@@ -42,7 +42,7 @@ class CanTouchParams(TouchParams, BusParams):
             raise ValueError(f"debounce_s must be >= 0, got {self.debounce_s}")
 
 
-class CanTouchSensors(TouchSensors):
+class CanTouchSensors(LinkedDevice, TouchSensors):
     """Driver ``"bodyboard"`` for the touch slot."""
 
     Params = CanTouchParams
@@ -76,18 +76,6 @@ class CanTouchSensors(TouchSensors):
                     f"no touch status from the body board on {link.where} "
                     f"within {self.params.open_timeout_s:g} s (it sends heartbeats: is the touch controller up?)",
                 )
-
-    def _close(self) -> None:
-        link, self._link = self._link, None
-        if link is not None:
-            release_link(link, self)
-
-    def _require_link(self) -> BodyBoardLink:
-        link = self._link
-        if link is None:
-            raise DeviceClosedError(self.name, "device is not open (call open() first)")
-        link.raise_if_failed()
-        return link
 
     # -- listener callbacks (reader thread) --------------------------------------------------
     def on_touch_status(self, mask: int, t: float) -> None:

@@ -13,7 +13,6 @@ because bytes travel in real time whatever clock the rest of the robot runs on.
 
 from __future__ import annotations
 
-import contextlib
 import threading
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -24,7 +23,8 @@ from serial.serialutil import Timeout
 from drivers.dynamixel.codec import Codec
 from drivers.dynamixel.errors import DynamixelProtocolError, DynamixelStatusError, DynamixelTimeoutError
 from drivers.dynamixel.protocol2 import Instruction, PacketError, Status
-from mini_hw.errors import DeviceDisconnectedError, DeviceInitError, DeviceTimeoutError, HalError
+from drivers.serial_port import SerialPort
+from mini_hw.errors import DeviceDisconnectedError, DeviceTimeoutError, HalError
 
 BITS_PER_BYTE = 10
 """8N1 framing: start bit + 8 data bits + stop bit."""
@@ -66,7 +66,7 @@ class DynamixelBus:
         self.describe = describe or (lambda dxl_id: f"id {dxl_id}")
         self.on_alert = on_alert
         self.stats = BusStats()
-        self._port: serial.SerialBase | None = None
+        self._serial = SerialPort(device, url, baudrate, timeout_s=timeout_s, write_timeout_s=1.0)
         self._parser = codec.parser()
         self._lock = threading.RLock()
 
@@ -74,40 +74,27 @@ class DynamixelBus:
     def open(self) -> None:
         """Open the port; :class:`DeviceInitError` if it cannot be opened."""
         with self._lock:
-            if self._port is not None:
+            if self._serial.is_open:
                 return
-            try:
-                port = serial.serial_for_url(
-                    self.url, baudrate=self.baudrate, timeout=self.timeout_s, write_timeout=1.0
-                )
-            except (serial.SerialException, OSError, ValueError) as exc:
-                raise DeviceInitError(self.device, f"cannot open serial port {self.url!r}: {exc}") from exc
-            self._port = port
+            self._serial.open()
             self._parser = self.codec.parser()
             self.stats = BusStats()
-            with contextlib.suppress(serial.SerialException, OSError):
-                port.reset_input_buffer()
 
     def close(self) -> None:
         """Close the port (never raises: a pulled cable must still close cleanly)."""
         with self._lock:
-            port, self._port = self._port, None
-            if port is not None:
-                with contextlib.suppress(serial.SerialException, OSError):
-                    port.close()
+            self._serial.close()
 
     @property
     def is_open(self) -> bool:
-        return self._port is not None
+        return self._serial.is_open
 
     def _disconnected(self, exc: BaseException) -> DeviceDisconnectedError:
-        self.close()
-        return DeviceDisconnectedError(self.device, f"serial port {self.url!r} failed: {exc}")
+        with self._lock:
+            return self._serial.failed(exc)
 
     def _require_port(self) -> serial.SerialBase:
-        if self._port is None:
-            raise DeviceDisconnectedError(self.device, f"serial port {self.url!r} is not connected")
-        return self._port
+        return self._serial.require()
 
     def wire_time(self, n_bytes: int) -> float:
         """Seconds ``n_bytes`` take on the wire at the configured baud rate."""

@@ -8,14 +8,14 @@ failed port raises :class:`DeviceDisconnectedError`. Every message names the dis
 
 from __future__ import annotations
 
-import contextlib
 import threading
 
 import serial
 
 from drivers.goldelox.commands import ACK, NAK, CommandSet, rgb565
+from drivers.serial_port import SerialPort
 from mini_hw.devices.leds import RGB
-from mini_hw.errors import DeviceDisconnectedError, DeviceInitError, DeviceOperationError, DeviceTimeoutError
+from mini_hw.errors import DeviceDisconnectedError, DeviceOperationError, DeviceTimeoutError
 
 SETBAUD_ACK_DELAY_S = 0.1
 """The display answers ``setbaudWait`` at the new rate about 100 ms after the command."""
@@ -49,7 +49,7 @@ class GoldeloxDisplay:
         self.baudrate = baudrate
         self.commands = commands
         self.timeout_s = timeout_s
-        self._port: serial.SerialBase | None = None
+        self._serial = SerialPort(device, url, baudrate, timeout_s=timeout_s, label=label)
         self._lock = threading.RLock()
         self._bg: int | None = None
         self.tx_bytes = 0
@@ -58,32 +58,23 @@ class GoldeloxDisplay:
     # -- port ------------------------------------------------------------------------------------
     def open(self) -> None:
         with self._lock:
-            if self._port is not None:
+            if self._serial.is_open:
                 return
-            try:
-                self._port = serial.serial_for_url(self.url, baudrate=self.baudrate, timeout=self.timeout_s)
-            except (serial.SerialException, OSError, ValueError) as exc:
-                raise DeviceInitError(
-                    self.device, f"{self.label}: cannot open serial port {self.url!r}: {exc}"
-                ) from exc
+            self._serial.baudrate = self.baudrate
+            self._serial.open()
             self._bg = None
-            with contextlib.suppress(serial.SerialException, OSError):
-                self._port.reset_input_buffer()
 
     def close(self) -> None:
         with self._lock:
-            port, self._port = self._port, None
-            if port is not None:
-                with contextlib.suppress(serial.SerialException, OSError):
-                    port.close()
+            self._serial.close()
 
     @property
     def is_open(self) -> bool:
-        return self._port is not None
+        return self._serial.is_open
 
     def _fail(self, exc: BaseException) -> DeviceDisconnectedError:
-        self.close()
-        return DeviceDisconnectedError(self.device, f"{self.label}: serial port {self.url!r} failed: {exc}")
+        with self._lock:
+            return self._serial.failed(exc)
 
     # -- one command -----------------------------------------------------------------------------
     def execute(self, name: str, *args: int) -> int | str | None:
@@ -93,9 +84,7 @@ class GoldeloxDisplay:
     def _transact(self, name: str, packet: bytes, *, baudrate_after: int | None = None) -> int | str | None:
         command = self.commands[name]
         with self._lock:
-            port = self._port
-            if port is None:
-                raise DeviceDisconnectedError(self.device, f"{self.label}: serial port {self.url!r} is not connected")
+            port = self._serial.require()
             try:
                 if port.in_waiting:
                     port.reset_input_buffer()  # a late answer to an earlier command
@@ -201,9 +190,11 @@ class GoldeloxDisplay:
         """Change only our side's baud rate (to find a display left at another rate)."""
         with self._lock:
             self.baudrate = baudrate
-            if self._port is not None:
+            self._serial.baudrate = baudrate
+            port = self._serial.port
+            if port is not None:
                 try:
-                    self._port.baudrate = baudrate
-                    self._port.reset_input_buffer()
+                    port.baudrate = baudrate
+                    port.reset_input_buffer()
                 except (serial.SerialException, OSError) as exc:
                     raise self._fail(exc) from exc

@@ -1,0 +1,74 @@
+"""One pyserial port behind a URL, with the HAL's errors: what every serial driver needs.
+
+``serial_for_url`` accepts device paths and pyserial's URL handlers (``loop://``, ``spy://``,
+``socket://``...), so a driver built on this gets loopback and traffic tracing for free. Opening
+failures are :class:`DeviceInitError`; a port that fails while in use is closed and reported as
+:class:`DeviceDisconnectedError`; closing never raises (a pulled cable must still close cleanly).
+"""
+
+from __future__ import annotations
+
+import contextlib
+
+import serial
+
+from mini_hw.errors import DeviceDisconnectedError, DeviceInitError
+
+
+class SerialPort:
+    """The port of one serial device; ``label`` prefixes messages when a driver owns several."""
+
+    def __init__(
+        self,
+        device: str,
+        url: str,
+        baudrate: int,
+        *,
+        timeout_s: float,
+        write_timeout_s: float | None = None,
+        label: str = "",
+    ) -> None:
+        self.device = device
+        self.url = url
+        self.baudrate = baudrate
+        self.timeout_s = timeout_s
+        self.write_timeout_s = write_timeout_s
+        self._prefix = f"{label}: " if label else ""
+        self.port: serial.SerialBase | None = None
+
+    def open(self) -> serial.SerialBase:
+        """Open the port (once) with an empty input buffer; :class:`DeviceInitError` on failure."""
+        if self.port is not None:
+            return self.port
+        try:
+            port = serial.serial_for_url(
+                self.url, baudrate=self.baudrate, timeout=self.timeout_s, write_timeout=self.write_timeout_s
+            )
+        except (serial.SerialException, OSError, ValueError) as exc:
+            raise DeviceInitError(self.device, f"{self._prefix}cannot open serial port {self.url!r}: {exc}") from exc
+        self.port = port
+        with contextlib.suppress(serial.SerialException, OSError):
+            port.reset_input_buffer()
+        return port
+
+    def close(self) -> None:
+        """Close the port; never raises."""
+        port, self.port = self.port, None
+        if port is not None:
+            with contextlib.suppress(serial.SerialException, OSError):
+                port.close()
+
+    @property
+    def is_open(self) -> bool:
+        return self.port is not None
+
+    def require(self) -> serial.SerialBase:
+        """The open port, or :class:`DeviceDisconnectedError` when it is not connected."""
+        if self.port is None:
+            raise DeviceDisconnectedError(self.device, f"{self._prefix}serial port {self.url!r} is not connected")
+        return self.port
+
+    def failed(self, exc: BaseException) -> DeviceDisconnectedError:
+        """Close the port after ``exc`` and return the error to raise."""
+        self.close()
+        return DeviceDisconnectedError(self.device, f"{self._prefix}serial port {self.url!r} failed: {exc}")
