@@ -99,3 +99,29 @@ def test_stand_in_space_without_gymnasium() -> None:
     space.seed(1)
     assert all(space.contains(space.sample()) for _ in range(20))
     assert not space.contains(3) and not space.contains(True) and not space.contains(1.0)
+
+
+def test_registered_gymnasium_env_passes_the_passive_checker() -> None:
+    """``gymnasium.make`` wraps the env in Gymnasium's passive checker, which checks the first
+    reset and step against the spaces; ``check_env`` itself steps with unmasked random actions,
+    which this env rejects by design (Play game only when the user is near)."""
+    gymnasium = pytest.importorskip("gymnasium")
+    import warnings
+
+    import dms.gym_env  # noqa: F401 - registers MiniDms-v0
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # any complaint of the checker fails the test
+        env = gymnasium.make("MiniDms-v0", episode_s=600.0)
+        assert isinstance(env.unwrapped, gymnasium.Env)
+        first, info = env.reset(seed=5)
+        again, info = env.reset(seed=5)
+        assert first == again
+        env.action_space.seed(1)
+        truncated = False
+        while not truncated:
+            action = env.action_space.sample(mask=np.array(info["action_mask"], dtype=np.int8))
+            obs, reward, terminated, truncated, info = env.step(action)
+            assert env.observation_space.contains(obs) and not terminated
+            assert isinstance(reward, float)
+    env.close()
