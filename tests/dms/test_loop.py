@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import random
+from pathlib import Path
 
 import pytest
 
@@ -283,3 +284,17 @@ def test_a_failing_position_source_keeps_the_last_position(fake_robot: Robot, si
     source.fail = True
     ticks = run(loop, sim_clock, 3)
     assert all(t.position is UserPosition.FAR for t in ticks) and loop.fault_count == 3
+
+
+def test_dms_run_on_the_configured_robot_saves_its_learning(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``mini dms run`` is the loop on the robot (wall clock, camera perception); on the all-fake
+    robot one second of it must run, then save the learning state it resumes from."""
+    from dms.store import PolicyStore
+    from mini_hw.cli import main
+
+    db = tmp_path / "robot.sqlite"
+    assert main(["dms", "run", "--duration", "1", "--db", str(db), "--user", "ana"]) == 0
+    assert "saved to" in capsys.readouterr().out
+    with PolicyStore(db) as store:
+        book = store.load_book(DmsParams())
+    assert book.get("ana").schedule.elapsed_s >= 1.0
