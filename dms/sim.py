@@ -210,7 +210,13 @@ class Simulation:
         )
         self.user.robot_utterances = frozenset(self.params.behaviours.attract_attention.utterances)
         self.source = make_position_source(
-            perception, self.robot, self.user, self.clock, confirm_s=self.params.confirm_s
+            perception,
+            self.robot,
+            self.user,
+            self.clock,
+            confirm_s=self.params.confirm_s,
+            frame_rate=1.0 / self.params.tick_s,
+            seed=_derive(seed, "camera", self.user_id),
         )
         self.policies = policies if policies is not None else PolicyBook(self.params)
         self.loop = DmsLoop(

@@ -19,6 +19,7 @@ COMMAND_MODULES: list[str] = [
     "mini_hw.cli.devices",
     "mini_hw.cli.vad",
     "dms.cli",
+    "dms.perception.cli",
 ]
 """Modules that contribute subcommands; later layers append theirs."""
 

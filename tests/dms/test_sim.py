@@ -231,3 +231,31 @@ def test_a_finished_user_is_not_rerun(tmp_path: Path, capsys: pytest.CaptureFixt
     capsys.readouterr()
     assert main([*args, "--out", str(tmp_path / "b")]) == 2
     assert "already run every phase" in capsys.readouterr().err
+
+
+def test_the_camera_path_runs_the_real_detector_on_rendered_frames(tmp_path: Path) -> None:
+    """``--perception camera``: the same experiment with the detector in the loop (issue 4)."""
+    from dms.perception import UserDetector
+
+    cfg = tmp_path / "short.toml"
+    cfg.write_text("[[dms.phases]]\nname = 'exploration_1'\nduration_min = 3\nalpha = 0.8\ntemperature = 100\n")
+    out = tmp_path / "cam"
+    assert main(["sim", "paper", "--config", str(cfg), "--perception", "camera", "--seed", "1",
+                 "--out", str(out), "--quiet", "--no-plot"]) == 0  # fmt: skip
+    rows = list(csv.DictReader((out / "trace.csv").open()))
+    assert len(rows) == 180
+    seen = {r["user"] for r in rows}
+    assert "near" in seen or "far" in seen, f"the detector never saw the user: {seen}"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["perception"] == "camera"
+    # The seam hands the simulation a real detector reading the fake camera's rendered frames.
+    from dms.sim import Simulation
+
+    sim = Simulation(seed=1, perception="camera")
+    try:
+        assert isinstance(sim.source, UserDetector)
+        assert sim.source.stats.frames == 0
+        sim.source.read_position(sim.clock.now())
+        assert sim.source.stats.frames == 1
+    finally:
+        sim.robot.close()
