@@ -37,7 +37,7 @@ BUILTIN_DRIVERS: dict[str, dict[str, str]] = {
         "fake": "hal_fakes.servos:FakeServos",
         "dynamixel": "drivers.dynamixel.servos:DynamixelServos",
     },
-    "tablet": {"fake": "hal_fakes.tablet:FakeTablet"},
+    "tablet": {"fake": "hal_fakes.tablet:FakeTablet", "web": "drivers.tablet.web:WebTablet"},
     "speaker": {"fake": "hal_fakes.speaker:FakeSpeaker", "espeak": "drivers.speaker.espeak:EspeakSpeaker"},
 }
 """Driver name -> ``module:Class`` for each device kind. Later drivers add their lines here."""

@@ -104,10 +104,11 @@ class Tablet(Device):
                 raise InvalidCommandError(
                     self.name, f"correct answer index {correct} is not among {len(content.options)} options"
                 )
-        self._content_id += 1
-        self._show(content, self._content_id)
+        content_id = self._content_id + 1
+        self._show(content, content_id)  # if the driver refuses the content, nothing changes
+        self._content_id = content_id
         self._current = content
-        return self._content_id
+        return content_id
 
     def show_image(self, path: str) -> int:
         return self.show(ImageContent(path))
