@@ -27,7 +27,7 @@
     }).catch(() => {}); // the robot may be restarting; the next screen resynchronises
   }
 
-  function options(list) {
+  function options(list, screenId) {
     const box = el("div", "options");
     list.forEach((text, index) => {
       const button = el("button", "option", text);
@@ -37,7 +37,7 @@
         ev.stopPropagation();
         box.querySelectorAll(".option").forEach((b) => b.classList.remove("chosen"));
         button.classList.add("chosen");
-        post("/api/choice", { content_id: contentId, choice: index });
+        post("/api/choice", { content_id: screenId, choice: index }); // the screen the option belongs to
       });
       box.appendChild(button);
     });
@@ -68,7 +68,7 @@
       screen.appendChild(el("p", "text", s.text));
     } else if (s.kind === "menu" || s.kind === "question") {
       screen.appendChild(el("p", "prompt", s.kind === "menu" ? s.prompt : s.question));
-      screen.appendChild(options(s.options));
+      screen.appendChild(options(s.options, s.content_id));
     }
     body.dataset.kind = s.kind;
     body.dataset.contentId = String(s.content_id);

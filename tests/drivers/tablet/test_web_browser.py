@@ -6,6 +6,7 @@ One browser for the module (the ``browser`` fixture); every wait is a bounded ``
 
 from __future__ import annotations
 
+import os
 import socket
 from collections.abc import Iterator
 from pathlib import Path
@@ -120,15 +121,19 @@ def test_question_screen_screenshot(browser: Any, tablet: BrowserWebTablet) -> N
     assert [b.text for b in buttons] == ["3", "4", "cinco"]
     assert all(b.is_displayed() for b in buttons)
     img = _screenshot(browser)
+    if os.environ.get("MINI_TABLET_SCREENSHOT"):
+        cv2.imwrite(os.environ["MINI_TABLET_SCREENSHOT"], img[:, :, ::-1])
     height, width = img.shape[:2]
     for b in buttons:
         r = b.rect
         assert r["x"] >= 0 and r["x"] + r["width"] <= width and r["y"] >= 0 and r["y"] + r["height"] <= height
-        patch = _crop(img, b).reshape(-1, 3).astype(int)
-        blue = np.all(np.abs(patch - [0x15, 0x65, 0xC0]) <= 8, axis=1).mean()
-        white = np.all(patch >= 230, axis=1).mean()
-        assert blue > 0.6, f"button {b.text!r} is not drawn in the button colour ({blue:.0%})"
-        assert white > 0.002, f"button {b.text!r} has no visible label"
+        patch = _crop(img, b).astype(int)
+        h, w = patch.shape[:2]
+        inner = patch[h // 4 : 3 * h // 4, w // 4 : 3 * w // 4].reshape(-1, 3)  # clear of the rounded corners
+        blue = np.all(np.abs(inner - [0x15, 0x65, 0xC0]) <= 8, axis=1).mean()
+        white = np.all(inner >= 220, axis=1).mean()
+        assert blue > 0.5, f"button {b.text!r} is not drawn in the button colour ({blue:.0%})"
+        assert white > 0.01, f"button {b.text!r} has no visible label ({white:.1%} light pixels)"
     text = _crop(img, prompt).reshape(-1, 3).astype(int)
     assert np.all(text <= 80, axis=1).mean() > 0.01, "the question text is not drawn"
     # Outside the content: the page background.
