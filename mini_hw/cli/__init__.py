@@ -20,6 +20,7 @@ COMMAND_MODULES: list[str] = [
     "mini_hw.cli.vad",
     "dms.cli",
     "dms.perception.cli",
+    "drivers.tablet.cli",
 ]
 """Modules that contribute subcommands; later layers append theirs."""
 

@@ -1,0 +1,80 @@
+"""``mini tablet``: serve the tablet page with a test question and print what the user does.
+
+For setting up the tablet: start it on the robot, open the printed address on the tablet, tap.
+Each choice or touch is printed as one line (``--json``: one JSON object per line). It stops after
+``--count`` events, after ``--duration`` seconds, or on Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+EXIT_USAGE = 2
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser("tablet", help="serve the web tablet's page with a test question and print the taps")
+    p.add_argument("--host", default="127.0.0.1", help='listen address ("0.0.0.0": reachable from the tablet)')
+    p.add_argument("--port", type=int, default=8765, help="TCP port (0: a free one)")
+    p.add_argument("--media-dir", default=".", help="directory of images and videos (for --image)")
+    p.add_argument("--question", default="¿Me ves? / Can you see me?", help="question to show")
+    p.add_argument("--option", action="append", dest="options", metavar="TEXT", help="an answer (repeatable)")
+    p.add_argument("--image", metavar="FILE", help="show this image of --media-dir instead of the question")
+    p.add_argument("--count", type=int, default=0, help="stop after this many events (0: no limit)")
+    p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds (0: no limit)")
+    p.add_argument("--json", action="store_true", help="print events as JSON lines")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from drivers.tablet.web import WebTablet, WebTabletParams
+    from mini_hw.clock import MonotonicClock
+    from mini_hw.errors import InvalidCommandError
+
+    if args.count < 0 or args.duration < 0:
+        print("mini tablet: --count and --duration must be >= 0", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        params = WebTabletParams(host=args.host, port=args.port, media_dir=args.media_dir)
+    except ValueError as exc:
+        print(f"mini tablet: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    clock = MonotonicClock()
+    tablet = WebTablet(params, clock=clock)
+    tablet.open()
+    try:
+        try:
+            if args.image:
+                tablet.show_image(args.image)
+            else:
+                tablet.show_question(args.question, args.options or ["Sí / Yes", "No"])
+        except InvalidCommandError as exc:
+            print(f"mini tablet: {exc}", file=sys.stderr)
+            return EXIT_USAGE
+        print(f"open {tablet.url} on the tablet", flush=True)
+        start = clock.now()
+        seen = 0
+        while not args.duration or clock.now() - start < args.duration:
+            for event in tablet.poll_events():
+                seen += 1
+                t = event.timestamp - start
+                if args.json:
+                    record = {"t": round(t, 3), "kind": str(event.kind), "content_id": event.content_id}
+                    if event.choice is not None:
+                        record.update(choice=event.choice, text=event.choice_text)
+                    else:
+                        record.update(x=event.x, y=event.y)
+                    print(json.dumps(record, ensure_ascii=False), flush=True)
+                elif event.choice is not None:
+                    print(f"{t:8.3f}  choice {event.choice} ({event.choice_text!r})", flush=True)
+                else:
+                    print(f"{t:8.3f}  touch x={event.x:.3f} y={event.y:.3f}", flush=True)
+                if args.count and seen >= args.count:
+                    return 0
+            clock.sleep(0.05)
+        return 0
+    finally:
+        tablet.close()

@@ -1,0 +1,70 @@
+"""``mini tablet``: serves the page, prints the taps, stops after --count events."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+from mini_hw.cli import main
+
+ROOT = Path(__file__).resolve().parents[3]
+
+
+def test_serves_and_prints_a_choice_as_json() -> None:
+    cmd = [
+        sys.executable,
+        "-m",
+        "mini_hw.cli",
+        "tablet",
+        "--port",
+        "0",
+        "--question",
+        "¿Listo?",
+        "--option",
+        "sí",
+        "--option",
+        "no",
+        "--count",
+        "1",
+        "--duration",
+        "20",
+        "--json",
+    ]
+    with subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as proc:
+        assert proc.stdout is not None
+        first = proc.stdout.readline()  # bounded: the command exits by itself after --duration
+        assert first.startswith("open http://127.0.0.1:"), first + (proc.stderr.read() if proc.stderr else "")
+        url = first.split()[1]
+        screen = json.loads(urllib.request.urlopen(url + "api/content", timeout=10).read())
+        assert (screen["kind"], screen["question"], screen["options"]) == ("question", "¿Listo?", ["sí", "no"])
+        body = json.dumps({"content_id": screen["content_id"], "choice": 1}).encode()
+        urllib.request.urlopen(urllib.request.Request(url + "api/choice", data=body, method="POST"), timeout=10)
+        line = json.loads(proc.stdout.readline())
+        assert (line["kind"], line["choice"], line["text"]) == ("choice", 1, "no")
+        assert proc.wait(timeout=10) == 0
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--port", "70000"], "port must be in 0-65535"),
+        (["--count", "-1"], "--count and --duration must be >= 0"),
+        (["--port", "0", "--image", "../etc/passwd"], "outside media_dir"),
+    ],
+)
+def test_bad_arguments_are_one_line_and_exit_2(
+    argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["tablet", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "\n" not in err
+
+
+def test_missing_media_dir_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["tablet", "--port", "0", "--media-dir", str(tmp_path / "nope")]) == 1
+    assert "media_dir" in capsys.readouterr().err
