@@ -171,6 +171,12 @@ class WebTablet(Tablet):
         """How many events wait for :meth:`poll_events` (does not drain them)."""
         return len(self._events)
 
+    @property
+    def requests_in_progress(self) -> int:
+        """How many HTTP requests are being handled now (the page's long-poll is one of them)."""
+        with self._cond:
+            return self._active_requests
+
     def browser_connected(self) -> bool:
         """Whether a browser is connected now (see the module docstring for what that means)."""
         with self._cond:
@@ -194,7 +200,7 @@ class WebTablet(Tablet):
             self._last_rejection = ""
             self._clients.clear()
             self._last_seen = None
-            self._active_requests = 0
+            # _active_requests is not reset: a request of the previous session may still be ending.
             self._version += 1
             self._screen = self._blank_screen()
         self._current = None
@@ -269,21 +275,37 @@ class WebTablet(Tablet):
     # -- the interface -----------------------------------------------------------------------
     def _show(self, content: TabletContent, content_id: int) -> None:
         self._check_worker()
+        self._check_texts(content)
         screen: dict[str, Any] = {"content_id": content_id}
         if isinstance(content, ImageContent):
             screen.update(kind="image", src=self._media_url(content.path, content_id))
         elif isinstance(content, VideoContent):
-            screen.update(kind="video", src=self._media_url(content.path, content_id), loop=bool(content.loop))
+            screen.update(kind="video", src=self._media_url(content.path, content_id), loop=content.loop)
         elif isinstance(content, TextContent):
-            screen.update(kind="text", text=str(content.text))
+            screen.update(kind="text", text=content.text)
         elif isinstance(content, MenuContent):
-            screen.update(kind="menu", prompt=str(content.prompt), options=[str(o) for o in content.options])
+            screen.update(kind="menu", prompt=content.prompt, options=list(content.options))
         elif isinstance(content, QuestionContent):
             # The right answer stays on the robot: the page has no use for it.
-            screen.update(kind="question", question=str(content.question), options=[str(o) for o in content.options])
+            screen.update(kind="question", question=content.question, options=list(content.options))
         else:
             raise InvalidCommandError(self.name, f"cannot show {content!r}: not a tablet content")
         self._publish(screen, content_id, content)
+
+    def _check_texts(self, content: TabletContent) -> None:
+        """Texts must be strings (the page shows them as they are; nothing is converted)."""
+        texts: list[tuple[str, Any]] = []
+        if isinstance(content, TextContent):
+            texts = [("text", content.text)]
+        elif isinstance(content, MenuContent):
+            texts = [("prompt", content.prompt), *(("option", o) for o in content.options)]
+        elif isinstance(content, QuestionContent):
+            texts = [("question", content.question), *(("option", o) for o in content.options)]
+        for what, value in texts:
+            if not isinstance(value, str):
+                raise InvalidCommandError(self.name, f"{what} must be a string, got {type(value).__name__} {value!r}")
+        if isinstance(content, VideoContent) and not isinstance(content.loop, bool):
+            raise InvalidCommandError(self.name, f"loop must be true or false, got {content.loop!r}")
 
     def _clear(self) -> None:
         self._check_worker()
@@ -464,6 +486,13 @@ class _Handler(http.server.BaseHTTPRequestHandler):
     server_version = "MiniTablet/1"
     sys_version = ""
     timeout = 30  # a client that connects and sends nothing does not hold a thread forever
+
+    def send_error(self, code: int, message: str | None = None, explain: str | None = None) -> None:
+        # Only http.server's own checks come here (malformed request line, unknown method, header
+        # too long): count them with the driver's refusals.
+        if code >= 400:
+            self.server.tablet._reject(f"{code} {message or ''} (request {self.requestline!r:.80})".strip())
+        super().send_error(code, message, explain)
 
     def log_message(self, format: str, *args: Any) -> None:  # noqa: A002 - the base class's name
         log.debug("%s: %s %s", self.server.tablet.name, self.address_string(), format % args)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import socket
 import threading
 import urllib.error
@@ -407,6 +408,8 @@ def test_health_follows_the_browser(media_dir: Path, clock: SimulatedClock) -> N
         h = t.health()
         assert not h.ok and "no browser has opened" in h.detail and t.url in h.detail
         content(t, "?client=page1")
+        # the handler thread finishes its bookkeeping just after the reply reached us
+        _wait_until(lambda: t.requests_in_progress == 0)
         assert t.health().ok and "1 page" in t.health().detail and t.browser_connected()
         clock.advance(2.9)
         assert t.health().ok
@@ -415,10 +418,12 @@ def test_health_follows_the_browser(media_dir: Path, clock: SimulatedClock) -> N
         assert not h.ok and "for 3.1 s" in h.detail
         # a long-poll in progress counts as connected, however long it waits
         v = content(t)["version"]
+        _wait_until(lambda: t.requests_in_progress == 0)
         clock.advance(10)
+        assert not t.health().ok
         poller = threading.Thread(target=lambda: content(t, f"?since={v}"))
         poller.start()
-        _wait_until(lambda: t.browser_connected())
+        _wait_until(lambda: t.requests_in_progress == 1)
         clock.advance(100)
         assert t.health().ok
         t.show_text("release the poller")
@@ -503,3 +508,33 @@ def test_registered_as_tablet_driver_web(tmp_path: Path, media_dir: Path) -> Non
     )
     loaded = load_config(cfg)
     assert loaded.devices["tablet"].driver == "web"
+
+
+@pytest.mark.parametrize(
+    "request_bytes",
+    [b"DELETE /api/content HTTP/1.0\r\n\r\n", b"GARBAGE\r\n\r\n", b"GET / HTTP/9.9\r\n\r\n"],
+)
+def test_malformed_requests_are_refused_and_counted(tablet: WebTablet, request_bytes: bytes) -> None:
+    host, port = tablet.url[len("http://") :].rstrip("/").split(":")
+    with socket.create_connection((host, int(port)), timeout=5) as s:
+        s.sendall(request_bytes)
+        reply = s.makefile("rb").read()
+    # http.server answers a request it cannot parse in HTTP/0.9 style (no status line): match either
+    assert re.search(rb"^HTTP/1\.[01] [45]\d\d|Error code: [45]\d\d", reply), reply[:200]
+    assert tablet.rejected_requests == 1
+    assert content(tablet)["kind"] == "blank"  # still serving
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda t: t.show_text(5),
+        lambda t: t.show_menu("pick", ["a", None]),
+        lambda t: t.show_question(b"?", ["a"]),
+        lambda t: t.show_video("intro.mp4", loop="yes"),
+    ],
+)
+def test_non_text_content_is_refused(tablet: WebTablet, call: Any) -> None:
+    with pytest.raises(InvalidCommandError, match="must be"):
+        call(tablet)
+    assert tablet.content_id == 0 and content(tablet)["kind"] == "blank"
