@@ -2,8 +2,8 @@
 
 Each subcommand lives in its own module with a ``register(subparsers)`` function that adds its
 parser and sets ``func`` (a callable taking the parsed arguments and returning an exit status).
-Modules are imported lazily only when their command runs would be nicer, but argparse needs the
-parsers up front; registration therefore imports only the small CLI modules, never the drivers.
+argparse needs every parser up front, so registration imports the small CLI modules; those import
+drivers, OpenCV or matplotlib only inside their commands, so ``mini --help`` stays fast.
 """
 
 from __future__ import annotations
