@@ -117,8 +117,10 @@ def test_content_of_each_kind(tablet: WebTablet) -> None:
 def test_long_poll_answers_when_the_screen_changes(tablet: WebTablet) -> None:
     version = content(tablet)["version"]
     result: list[dict[str, Any]] = []
+    _wait_until(lambda: tablet.requests_in_progress == 0)
     poller = threading.Thread(target=lambda: result.append(content(tablet, f"?since={version}")))
     poller.start()
+    _wait_until(lambda: tablet.requests_in_progress == 1)  # the long-poll is waiting in the server
     cid = tablet.show_text("new")
     poller.join(timeout=4.0)  # well under poll_timeout_s = 5: only the change can have answered it
     assert not poller.is_alive()
@@ -137,11 +139,19 @@ def test_close_wakes_long_polls_and_stops_the_server(media_dir: Path) -> None:
     t.open()
     url = t.url
     v = content(t)["version"]
-    poller = threading.Thread(target=lambda: content(t, f"?since={v}"))
+    _wait_until(lambda: t.requests_in_progress == 0)
+    answers: list[int] = []
+
+    def poll() -> None:
+        with urllib.request.urlopen(f"{url}api/content?since={v}", timeout=10) as r:
+            answers.append(r.status)
+
+    poller = threading.Thread(target=poll)
     poller.start()
+    _wait_until(lambda: t.requests_in_progress == 1)  # the long-poll is waiting in the server
     t.close()
     poller.join(timeout=5.0)
-    assert not poller.is_alive()
+    assert not poller.is_alive() and answers == [200]  # answered at close, well before its 60 s
     with pytest.raises(urllib.error.URLError):
         urllib.request.urlopen(url, timeout=2)
     with pytest.raises(DeviceClosedError):
