@@ -11,11 +11,10 @@ import threading
 from dataclasses import dataclass
 from typing import Any
 
-from drivers.bodyboard.link import BodyBoardLink, BusParams, LinkedDevice, LinkStats, acquire_link
+from drivers.bodyboard.link import BodyBoardLink, BusParams, LinkedDevice, acquire_link
 from mini_hw.clock import Clock
-from mini_hw.device import DeviceHealth
 from mini_hw.devices.leds import RGB, CheekSide, Leds
-from mini_hw.errors import DeviceClosedError, HalError
+from mini_hw.errors import HalError
 from mini_hw.events import FaultEvent
 
 
@@ -93,17 +92,3 @@ class CanLeds(LinkedDevice, Leds):
         with self._send_lock:
             link.command(lambda seq: link.protocol.brightness(brightness, seq), self.name)
 
-    def health(self) -> DeviceHealth:
-        if not self.is_open or self._link is None:
-            return DeviceHealth(False, "closed")
-        return self._link.health()
-
-    @property
-    def stats(self) -> LinkStats:
-        if self._link is None:
-            raise DeviceClosedError(self.name, "device is not open (call open() first)")
-        return self._link.stats
-
-    @property
-    def link(self) -> BodyBoardLink | None:
-        return self._link

@@ -593,6 +593,22 @@ class LinkedDevice(Device):
         if link is not None:
             release_link(link, self)  # type: ignore[arg-type]
 
+    def health(self) -> DeviceHealth:
+        if not self.is_open or self._link is None:
+            return DeviceHealth(False, "closed")
+        return self._link.health()
+
+    @property
+    def stats(self) -> LinkStats:
+        """Frame counters of the shared link (unknown, malformed, heartbeats...)."""
+        if self._link is None:
+            raise DeviceClosedError(self.name, "device is not open (call open() first)")
+        return self._link.stats
+
+    @property
+    def link(self) -> BodyBoardLink | None:
+        return self._link
+
     def _require_link(self) -> BodyBoardLink:
         """The open link (re-raising a failure of its reader thread)."""
         link = self._link

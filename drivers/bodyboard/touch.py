@@ -13,12 +13,11 @@ from dataclasses import dataclass
 from typing import Any
 
 from drivers.bodyboard.debounce import PadDebouncer
-from drivers.bodyboard.link import BodyBoardLink, BusParams, LinkedDevice, LinkStats, acquire_link, release_link
+from drivers.bodyboard.link import BodyBoardLink, BusParams, LinkedDevice, acquire_link, release_link
 from drivers.bodyboard.protocol import MAX_PADS
 from mini_hw.clock import Clock
-from mini_hw.device import DeviceHealth
 from mini_hw.devices.touch import TouchEvent, TouchParams, TouchSensors
-from mini_hw.errors import DeviceClosedError, DeviceInitError, HalError
+from mini_hw.errors import DeviceInitError, HalError
 from mini_hw.events import EventQueue, FaultEvent
 
 CONFIRM_GRACE_S = 0.01
@@ -112,18 +111,3 @@ class CanTouchSensors(LinkedDevice, TouchSensors):
         link.supervise(self.clock.now())
         return self._events.drain()
 
-    def health(self) -> DeviceHealth:
-        if not self.is_open or self._link is None:
-            return DeviceHealth(False, "closed")
-        return self._link.health()
-
-    @property
-    def stats(self) -> LinkStats:
-        """Frame counters of the shared link (unknown, malformed, heartbeats...)."""
-        if self._link is None:
-            raise DeviceClosedError(self.name, "device is not open (call open() first)")
-        return self._link.stats
-
-    @property
-    def link(self) -> BodyBoardLink | None:
-        return self._link
