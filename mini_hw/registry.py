@@ -1,8 +1,9 @@
 """Which class implements which driver name.
 
-Built-in drivers are listed here as ``"module:Class"`` strings and imported only when a config asks
-for them, so a robot without a CAN adapter never imports python-can. Other packages add drivers
-through the entry-point group ``mini_hw.drivers``, with entry names ``"<device>.<driver>"``::
+Every driver, this project's own included, is an entry point of the group ``mini_hw.drivers``
+named ``"<device>.<driver>"`` whose value is ``"module:Class"``; it is imported only when a config
+asks for it, so a robot without a CAN adapter never imports python-can, and the HAL names no module
+of the layers above it (the built-in ones are declared in this project's ``pyproject.toml``)::
 
     [project.entry-points."mini_hw.drivers"]
     "servos.herkulex" = "my_pkg.herkulex:HerkulexServos"
@@ -20,46 +21,27 @@ from mini_hw.errors import DriverUnavailableError
 
 ENTRY_POINT_GROUP = "mini_hw.drivers"
 
-BUILTIN_DRIVERS: dict[str, dict[str, str]] = {
-    "camera": {"fake": "hal_fakes.camera:FakeCamera"},
-    "touch": {"fake": "hal_fakes.touch:FakeTouchSensors", "bodyboard": "drivers.bodyboard.touch:CanTouchSensors"},
-    "voice": {
-        "fake": "hal_fakes.voice:FakeVoiceActivity",
-        "webrtcvad": "drivers.audio.microphone:WebRtcVoiceActivity",
-        "silero": "drivers.audio.microphone:SileroVoiceActivity",
-    },
-    "leds": {"fake": "hal_fakes.leds:FakeLeds", "bodyboard": "drivers.bodyboard.leds:CanLeds"},
-    "eyes": {
-        "fake": "hal_fakes.eyes:FakeEyes",
-        "goldelox": "drivers.goldelox.eyes:GoldeloxEyes",
-    },
-    "servos": {
-        "fake": "hal_fakes.servos:FakeServos",
-        "dynamixel": "drivers.dynamixel.servos:DynamixelServos",
-    },
-    "tablet": {"fake": "hal_fakes.tablet:FakeTablet", "web": "drivers.tablet.web:WebTablet"},
-    "speaker": {"fake": "hal_fakes.speaker:FakeSpeaker", "espeak": "drivers.speaker.espeak:EspeakSpeaker"},
-}
-"""Driver name -> ``module:Class`` for each device kind. Later drivers add their lines here."""
 
 
-def _entry_point_drivers(kind: str) -> dict[str, str]:
-    found: dict[str, str] = {}
+
+def all_drivers() -> dict[str, dict[str, str]]:
+    """Device kind -> driver name -> ``module:Class``, for every kind (empty where none is installed).
+
+    The first entry point of a name wins, so a second package cannot silently replace a driver.
+    """
+    found: dict[str, dict[str, str]] = {kind: {} for kind in DEVICE_KINDS}
     for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
         device, _, driver = ep.name.partition(".")
-        if device == kind and driver:
-            found[driver] = ep.value
+        if device in found and driver:
+            found[device].setdefault(driver, ep.value)
     return found
 
 
 def available_drivers(kind: str) -> dict[str, str]:
-    """Every driver name known for ``kind``: built-ins first, then entry points."""
+    """Every driver name installed for ``kind``."""
     if kind not in DEVICE_KINDS:
         raise DriverUnavailableError(kind, f"no such device kind (known: {', '.join(DEVICE_KINDS)})")
-    drivers = dict(BUILTIN_DRIVERS.get(kind, {}))
-    for name, target in _entry_point_drivers(kind).items():
-        drivers.setdefault(name, target)
-    return drivers
+    return all_drivers()[kind]
 
 
 def load_driver(kind: str, driver: str) -> type[Device]:

@@ -2,6 +2,12 @@
 
 Each subcommand lives in its own module with a ``register(subparsers)`` function that adds its
 parser and sets ``func`` (a callable taking the parsed arguments and returning an exit status).
+The HAL knows only its own commands; every other layer (and any other package) contributes its
+commands through the entry-point group ``mini_hw.cli``, whose values are module names::
+
+    [project.entry-points."mini_hw.cli"]
+    camera = "my_pkg.camera_cli"
+
 argparse needs every parser up front, so registration imports the small CLI modules; those import
 drivers, OpenCV or matplotlib only inside their commands, so ``mini --help`` stays fast.
 """
@@ -12,17 +18,23 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
+from importlib import metadata
 
 from mini_hw.errors import ConfigError, HalError
 
-COMMAND_MODULES: list[str] = [
-    "mini_hw.cli.devices",
-    "mini_hw.cli.vad",
-    "dms.cli",
-    "dms.perception.cli",
-    "drivers.tablet.cli",
-]
-"""Modules that contribute subcommands; later layers append theirs."""
+HAL_COMMAND_MODULES: tuple[str, ...] = ("mini_hw.cli.devices",)
+"""The HAL's own subcommands; the other layers' come from the entry-point group below."""
+
+ENTRY_POINT_GROUP = "mini_hw.cli"
+
+
+def command_modules() -> list[str]:
+    """The HAL's command modules, then every installed ``mini_hw.cli`` entry point's, each once."""
+    modules = list(HAL_COMMAND_MODULES)
+    for ep in sorted(metadata.entry_points(group=ENTRY_POINT_GROUP), key=lambda ep: ep.name):
+        if ep.value not in modules:
+            modules.append(ep.value)
+    return modules
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -32,8 +44,14 @@ EXIT_USAGE = 2
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mini", description="Run and inspect Mini, the social robot.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for module_name in COMMAND_MODULES:
-        importlib.import_module(module_name).register(sub)
+    for module_name in command_modules():
+        try:
+            module = importlib.import_module(module_name)
+        except ImportError as exc:
+            # A broken plug-in costs its own commands, not the whole ``mini`` command.
+            print(f"mini: commands of {module_name!r} are unavailable: {exc}", file=sys.stderr)
+            continue
+        module.register(sub)
     return parser
 
 

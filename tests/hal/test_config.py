@@ -77,9 +77,8 @@ def test_missing_file(tmp_path: Path) -> None:
 def test_a_driver_that_cannot_be_imported_is_an_error_not_a_fake(monkeypatch: pytest.MonkeyPatch) -> None:
     from mini_hw import registry
 
-    monkeypatch.setitem(
-        registry.BUILTIN_DRIVERS, "camera", {"fake": "hal_fakes.camera:FakeCamera", "ds325": "no_such_mod:X"}
-    )
+    drivers = {"fake": "hal_fakes.camera:FakeCamera", "ds325": "no_such_mod:X"}
+    monkeypatch.setattr(registry, "available_drivers", lambda kind: drivers)
     with pytest.raises(ConfigError, match="driver 'ds325' cannot be imported from 'no_such_mod'"):
         parse_config({"camera": {"driver": "ds325"}})
 
@@ -87,7 +86,7 @@ def test_a_driver_that_cannot_be_imported_is_an_error_not_a_fake(monkeypatch: py
 def test_a_driver_of_the_wrong_interface_is_rejected(monkeypatch: pytest.MonkeyPatch) -> None:
     from mini_hw import registry
 
-    monkeypatch.setitem(registry.BUILTIN_DRIVERS, "camera", {"servo": "hal_fakes.servos:FakeServos"})
+    monkeypatch.setattr(registry, "available_drivers", lambda kind: {"servo": "hal_fakes.servos:FakeServos"})
     with pytest.raises(ConfigError, match="does not implement Camera"):
         parse_config({"camera": {"driver": "servo"}})
 
@@ -127,7 +126,7 @@ def test_every_driver_parameter_is_documented() -> None:
     root = Path(__file__).resolve().parents[2]
     doc = (root / "docs" / "config.md").read_text(encoding="utf-8")
     missing = []
-    for kind, drivers in registry.BUILTIN_DRIVERS.items():
+    for kind, drivers in registry.all_drivers().items():
         for name in drivers:
             assert f'"{name}"' in doc or f"`{name}`" in doc, f"driver {kind}.{name} is not in docs/config.md"
             for f in dataclasses.fields(registry.load_driver(kind, name).Params):

@@ -18,9 +18,12 @@ class FakeEntryPoint:
 
 
 def test_entry_points_add_drivers(monkeypatch: pytest.MonkeyPatch) -> None:
+    installed = list(metadata.entry_points(group="mini_hw.drivers"))
+
     def entry_points(group: str) -> list[Any]:
         assert group == "mini_hw.drivers"
-        return [FakeEntryPoint("leds.party", "hal_fakes.leds:FakeLeds"), FakeEntryPoint("nonsense", "x:y")]
+        extra = [FakeEntryPoint("leds.party", "hal_fakes.leds:FakeLeds"), FakeEntryPoint("nonsense", "x:y")]
+        return [*installed, *extra]
 
     monkeypatch.setattr(metadata, "entry_points", entry_points)
     assert registry.available_drivers("leds")["party"] == "hal_fakes.leds:FakeLeds"
@@ -36,7 +39,7 @@ def test_unknown_kind_and_driver() -> None:
 
 
 def test_every_builtin_driver_is_importable_and_implements_its_interface() -> None:
-    for kind, drivers in registry.BUILTIN_DRIVERS.items():
+    for kind, drivers in registry.all_drivers().items():
         for name in drivers:
             # The test extra installs every optional dependency, so every driver must import here.
             assert issubclass(registry.load_driver(kind, name), registry.DEVICE_KINDS[kind])
