@@ -19,7 +19,7 @@ import tempfile
 CHILD = r"""
 import json, os, resource, sys, time
 t0 = time.perf_counter()
-from dms.sim import run_paper
+from dms.simulation.sim import run_paper
 t_import = time.perf_counter() - t0
 seed, path = int(sys.argv[1]), sys.argv[2]
 t1 = time.perf_counter()

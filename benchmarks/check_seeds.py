@@ -10,8 +10,8 @@ import argparse
 import json
 import sys
 
-from dms.check import check_seeds, format_check
-from dms.cli import parse_seeds
+from dms.simulation.cli import parse_seeds
+from dms.simulation.check import check_seeds, format_check
 
 
 def main() -> int:

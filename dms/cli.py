@@ -1,19 +1,15 @@
-"""``mini sim ...`` and ``mini policy show``: the paper's experiment on the fake robot, and what the
-robot learned.
+"""``mini dms run`` and ``mini policy show``: the decision-making system on the robot of a config,
+and what the robot learned.
 
-- ``mini sim paper [--seed N] [--out DIR]``: the four phases of section 6.3 in simulated time;
-  writes report.md, wellbeing.png, q_table.csv, trace.csv and summary.json into DIR.
-- ``mini sim users [--profiles a,b]``: the same experiment once per simulated user profile, each
-  with its own Q-table (per-user policies), and a comparison of the learned policies.
-- ``mini sim seeds [--seeds 0-9]``: the expected-outcome check of the issue over several seeds.
+- ``mini dms run [--config FILE] [--duration S] [--db FILE]``: the loop on the robot of a config;
 - ``mini policy show [--user ID] [--db FILE]``: the policy table stored in a database.
-- ``mini dms run [--config FILE] [--duration S] [--db FILE]``: the loop on the robot of a config.
+
+The paper's experiment in simulated time (``mini sim ...``) is :mod:`dms.simulation.cli`.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -22,32 +18,6 @@ EXIT_USAGE = 2
 
 
 def register(sub: Any) -> None:
-    sim = sub.add_parser("sim", help="run the paper's experiment in simulated time on the fake robot")
-    sim_sub = sim.add_subparsers(dest="sim_command", metavar="SCENARIO")
-    sim.set_defaults(func=lambda args: _usage(sim))
-
-    paper = sim_sub.add_parser("paper", help="exploration 180+90+60 min, exploitation 40 min (sections 6.3, 7)")
-    _common(paper)
-    paper.add_argument("--seed", type=int, default=0, help="random seed of the user and the robot (default 0)")
-    paper.add_argument("--out", metavar="DIR", default="sim-paper", help="output directory (default ./sim-paper)")
-    paper.add_argument("--profile", metavar="NAME", help="simulated user profile (default: [sim] profile, 'student')")
-    paper.add_argument("--user", metavar="ID", help="user id of the Q-table (default: the profile name)")
-    paper.set_defaults(func=run_paper_cmd)
-
-    users = sim_sub.add_parser("users", help="one run per user profile, each with its own Q-table")
-    _common(users)
-    users.add_argument("--seed", type=int, default=0)
-    users.add_argument("--out", metavar="DIR", default="sim-users")
-    users.add_argument("--profiles", default="student,never_plays", help="comma-separated profile names")
-    users.set_defaults(func=run_users_cmd)
-
-    seeds = sim_sub.add_parser("seeds", help="check the expected outcome over several seeds")
-    _common(seeds)
-    seeds.add_argument("--seeds", default="0-9", help="seeds, e.g. 0-9 or 1,4,7 (default 0-9)")
-    seeds.add_argument("--out", metavar="DIR", help="also write each seed's outputs under DIR/seed-N")
-    seeds.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
-    seeds.set_defaults(func=run_seeds_cmd)
-
     dms = sub.add_parser("dms", help="run the decision-making system on the robot")
     dms_sub = dms.add_subparsers(dest="dms_command", metavar="ACTION")
     dms.set_defaults(func=lambda args: _usage(dms))
@@ -76,15 +46,6 @@ def register(sub: Any) -> None:
     show.set_defaults(func=run_policy_show)
 
 
-def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", metavar="FILE", help="robot config; its [dms] and [sim] tables set the parameters")
-    p.add_argument("--perception", choices=("oracle", "camera"), default="oracle",
-                   help="where the user position comes from (default oracle: the simulated world's truth)")  # fmt: skip
-    p.add_argument("--db", metavar="FILE", help="SQLite file: resume the learning stored there and save it back")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--no-plot", action="store_true", help="do not draw wellbeing.png")
-
-
 def _usage(p: argparse.ArgumentParser) -> int:
     p.print_help(sys.stderr)
     return EXIT_USAGE
@@ -95,174 +56,22 @@ def _fail(message: str) -> int:
     return EXIT_USAGE
 
 
-def _params(config: str | None) -> tuple[Any, Any]:
+def _params(config: str | None) -> Any:
+    """The ``[dms]`` table of ``config`` (the defaults without one)."""
     from dms.params import DmsParams
-    from hal_fakes.sim_user import SimParams
     from mini_hw.config import load_config
 
-    cfg = load_config(config)
-    return cfg.section("dms", DmsParams), cfg.section("sim", SimParams)
+    return load_config(config).section("dms", DmsParams)
 
 
 def _perception_params(config: str | None, kind: str) -> Any:
     """The ``[perception]`` table for the camera detector (None: its defaults, or not needed)."""
     if kind != "camera" or config is None:
         return None
-    import importlib
-
+    from dms.perception import PerceptionParams
     from mini_hw.config import load_config
 
-    try:
-        params_cls = importlib.import_module("dms.perception").PerceptionParams
-    except (ImportError, AttributeError):
-        return None  # make_position_source reports the missing package
-    return load_config(config).section("perception", params_cls)
-
-
-def _progress(args: argparse.Namespace, label: str, total: float) -> Any:
-    from dms.sim import Progress
-
-    return Progress(total, enabled=not args.quiet and sys.stderr.isatty(), label=label)
-
-
-def _run_one(args: argparse.Namespace, params: Any, sim: Any, out: Path, seed: int, profile: str | None,
-             user_id: str | None, book: Any, label: str) -> Any:  # fmt: skip
-    from dms.report import write_outputs
-    from dms.sim import Simulation
-
-    out.mkdir(parents=True, exist_ok=True)
-    with (out / "trace.csv").open("w", encoding="utf-8", newline="") as trace:
-        simulation = Simulation(params, sim, seed=seed, profile=profile, user_id=user_id, perception=args.perception,
-                                policies=book, trace=trace,
-                                perception_params=_perception_params(args.config, args.perception))  # fmt: skip
-        try:
-            schedule = simulation.loop.learning.schedule
-            if schedule.finished:
-                raise ValueError(
-                    f"user {simulation.user_id!r} in {args.db} has already run every phase "
-                    "(use another --user, or a fresh --db)"
-                )
-            progress = _progress(args, label, schedule.total_s)
-            result = simulation.run(progress=progress)
-            progress.close()
-        finally:
-            simulation.close()
-    write_outputs(result, out, perception=args.perception, plot=not args.no_plot)
-    return result
-
-
-def _open_book(args: argparse.Namespace, params: Any) -> tuple[Any, Any]:
-    from dms.policy import PolicyBook
-    from dms.store import PolicyStore
-
-    if not args.db:
-        return PolicyBook(params), None
-    store = PolicyStore(args.db)
-    book = PolicyBook(params)
-    store.load(book)
-    return book, store
-
-
-def run_paper_cmd(args: argparse.Namespace) -> int:
-    from dms.store import StoreError
-
-    try:
-        params, sim = _params(args.config)
-        book, store = _open_book(args, params)
-        out = Path(args.out)
-        result = _run_one(args, params, sim, out, args.seed, args.profile, args.user, book, f"seed {args.seed}")
-        if store is not None:
-            store.save(book)
-            store.close()
-    except (ValueError, StoreError, OSError) as exc:
-        return _fail(str(exc))
-    ex_m, ex_s = result.exploration
-    ix_m, ix_s = result.exploitation
-    from dms.learning import policy_table_text
-    from dms.sim import matches_paper_policy
-
-    print(policy_table_text(result.policy))
-    print(f"exploration  wellbeing {ex_m:6.2f} % +- {ex_s:5.2f}   (paper 67.65 +- 17.35)")
-    print(f"exploitation wellbeing {ix_m:6.2f} % +- {ix_s:5.2f}   (paper 90.35 +- 5.78)")
-    print(f"policy matches Figure 8: {'yes' if matches_paper_policy(result.policy) else 'no'}")
-    print(f"{result.simulated_s / 60:.0f} simulated min in {result.wall_s:.2f} s; outputs in {out}/")
-    return 0
-
-
-def run_users_cmd(args: argparse.Namespace) -> int:
-    from dms.learning import policy_table_text
-    from dms.report import policy_markdown
-    from dms.store import StoreError
-
-    try:
-        params, sim = _params(args.config)
-        profiles = [p.strip() for p in args.profiles.split(",") if p.strip()]
-        if not profiles:
-            return _fail("--profiles: give at least one profile name")
-        unknown = [p for p in profiles if p not in sim.profiles]
-        if unknown:
-            return _fail(f"--profiles: unknown profile(s) {', '.join(unknown)} (known: {', '.join(sim.profiles)})")
-        book, store = _open_book(args, params)
-        out = Path(args.out)
-        results = []
-        for name in profiles:
-            results.append(_run_one(args, params, sim, out / name, args.seed, name, name, book, name))
-        if store is not None:
-            store.save(book)
-            store.close()
-    except (ValueError, StoreError, OSError) as exc:
-        return _fail(str(exc))
-    lines = ["# One robot, several users: a policy per user", ""]
-    for r in results:
-        ix_m, ix_s = r.exploitation
-        lines += [f"## User `{r.user_id}` (profile `{r.profile}`)", "", policy_markdown(r.policy), "",
-                  f"Exploitation wellbeing {ix_m:.2f} % (std {ix_s:.2f}).", ""]  # fmt: skip
-        print(f"user {r.user_id}:")
-        print(policy_table_text(r.policy))
-        print(f"exploitation wellbeing {ix_m:.2f} % +- {ix_s:.2f}\n")
-    differ = len({json.dumps(r.policy, sort_keys=True) for r in results}) > 1
-    lines.append(f"The learned policies {'differ' if differ else 'are the same'} between users.")
-    (out / "report.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
-    print(f"policies differ between users: {'yes' if differ else 'no'}; outputs in {out}/")
-    return 0
-
-
-def parse_seeds(text: str) -> list[int]:
-    """``"0-9"`` or ``"1,4,7"`` or ``"0-3,8"``."""
-    seeds: list[int] = []
-    for part in text.split(","):
-        part = part.strip()
-        if not part:
-            continue
-        if "-" in part[1:]:
-            lo, hi = part.split("-", 1) if not part.startswith("-") else (part, "")
-            a, b = int(lo), int(hi)
-            if b < a:
-                raise ValueError(f"--seeds: empty range {part!r}")
-            seeds.extend(range(a, b + 1))
-        else:
-            seeds.append(int(part))
-    if not seeds:
-        raise ValueError("--seeds: no seed given")
-    return seeds
-
-
-def run_seeds_cmd(args: argparse.Namespace) -> int:
-    from dms.check import check_seeds, format_check
-
-    try:
-        seeds = parse_seeds(args.seeds)
-    except ValueError as exc:
-        return _fail(str(exc) if str(exc).startswith("--seeds") else f"--seeds: not a seed list: {args.seeds!r}")
-    if args.jobs < 1:
-        return _fail("--jobs must be >= 1")
-    try:
-        check = check_seeds(seeds, config=args.config, perception=args.perception, jobs=args.jobs,
-                            out=Path(args.out) if args.out else None, quiet=args.quiet)  # fmt: skip
-    except (ValueError, OSError) as exc:
-        return _fail(str(exc))
-    print(format_check(check))
-    return 0 if check["passed"] else 1
+    return load_config(config).section("perception", PerceptionParams)
 
 
 def run_policy_show(args: argparse.Namespace) -> int:
@@ -272,7 +81,7 @@ def run_policy_show(args: argparse.Namespace) -> int:
     if not Path(args.db).exists():
         return _fail(f"{args.db}: no such database (run 'mini sim paper --db {args.db}' first)")
     try:
-        params, _ = _params(args.config)
+        params = _params(args.config)
         with PolicyStore(args.db) as store:
             ids = store.users()
             if args.user is not None:
@@ -312,14 +121,14 @@ def run_dms_cmd(args: argparse.Namespace) -> int:
     if not args.save_every > 0:
         return _fail(f"--save-every must be > 0, got {args.save_every}")
     try:
-        params, _ = _params(args.config)
+        params = _params(args.config)
         cfg = load_config(args.config)
         robot = Robot.from_config(cfg)
         robot.open()
     except ValueError as exc:
         return _fail(str(exc))
     try:
-        source = make_position_source("camera", robot, None, robot.clock, confirm_s=params.confirm_s,
+        source = make_position_source("camera", robot, robot.clock,
                                       perception_params=_perception_params(args.config, "camera"))  # fmt: skip
         with PolicyStore(args.db) as store:
             rng = random.Random(args.seed)

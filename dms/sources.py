@@ -1,90 +1,42 @@
-"""Where the decision loop's user position comes from: the one seam between perception and the DMS.
+"""Where the robot's decision loop gets the user position: the camera and the paper's detector.
 
-- ``oracle``: reads the simulated world's :class:`~hal_fakes.world.scene.SceneState` directly and
-  maps it to a :class:`~dms.user_position.Detection` the way the paper's detector would see it
-  (section 5: a seated user within the camera's 1.5 m depth range is *near*; a user in the room
-  otherwise is *far*; nobody is *none*), then feeds a :class:`PositionTracker`. Fast: simulations
-  of hours run in seconds.
-- ``camera``: the real detector (:class:`dms.perception.UserDetector`) on the robot's camera; on
-  the fakes, the camera's frames are rendered from the same scene.
-
-:func:`make_position_source` is the only place that knows the kinds; the simulation, the
-Gymnasium-style environment and ``mini sim`` all go through it.
+On the robot the only source is ``camera``: :class:`dms.perception.UserDetector` on the robot's
+camera (section 5 of the paper). The simulated world's sources (the fast "oracle" that reads the
+scene's truth, and the detector on a fake camera rendering the scene) belong to the simulation:
+:func:`dms.simulation.sources.make_simulated_source`. Keeping them apart means the robot's path
+never imports the simulator.
 """
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
-
-from dms.user_position import Detection, PositionTracker, UserPosition, UserPositionSource
-from hal_fakes.world.scene import DEPTH_LIMIT_M, SceneProvider, SceneState
+from dms.perception import PerceptionParams, UserDetector, params_for_frame_rate
+from dms.user_position import UserPositionSource
 from mini_hw.clock import Clock
 from mini_hw.robot import Robot
 
-POSITION_SOURCE_KINDS: tuple[str, ...] = ("oracle", "camera")
-
-
-def detection_from_scene(scene: SceneState, near_limit_m: float = DEPTH_LIMIT_M) -> Detection:
-    """The raw detection a perfect detector makes of ``scene``."""
-    if not scene.present:
-        return Detection.NONE
-    if scene.seated and scene.distance_m <= near_limit_m:
-        return Detection.NEAR
-    return Detection.FAR
-
-
-class OracleSource:
-    """A :class:`UserPositionSource` that reads the world's truth instead of camera frames."""
-
-    def __init__(self, scene: SceneProvider, *, confirm_s: float = 10.0, near_limit_m: float = DEPTH_LIMIT_M) -> None:
-        self.scene = scene
-        self.tracker = PositionTracker(confirm_s=confirm_s)
-        self.near_limit_m = near_limit_m
-        self.detection = Detection.NONE
-
-    def read_position(self, now: float) -> UserPosition:
-        self.detection = detection_from_scene(self.scene.scene(now), self.near_limit_m)
-        return self.tracker.update(self.detection, now)
+ROBOT_SOURCE_KINDS: tuple[str, ...] = ("camera",)
 
 
 def make_position_source(
     kind: str,
     robot: Robot,
-    scene_provider: SceneProvider | None,
     clock: Clock,
     *,
-    confirm_s: float = 10.0,
-    perception_params: Any = None,
+    perception_params: PerceptionParams | None = None,
     frame_rate: float | None = None,
-    seed: int = 0,
 ) -> UserPositionSource:
-    """Build the position source called ``kind`` (one of :data:`POSITION_SOURCE_KINDS`).
+    """The position source ``kind`` (one of :data:`ROBOT_SOURCE_KINDS`) on ``robot``'s devices.
 
-    ``scene_provider`` is the simulated world (needed by ``oracle``, and by ``camera`` on the fake
-    robot, whose frames are rendered from it; ``None`` on the real robot). ``frame_rate`` is how
-    many frames per second of clock time the detector will really process (in a simulation that
-    reads one frame per tick: ``1 / tick_s``); the frame-counted perception settings are adapted
-    to it (:func:`dms.perception.sim.params_for_frame_rate`). ``seed`` seeds the rendered sensor noise.
+    ``frame_rate`` is how many frames per second of clock time the detector will really process;
+    the frame-counted perception settings are adapted to it (:func:`params_for_frame_rate`).
+    The position tracker's confirmation delay is the ``[perception]`` table's ``confirm_s``.
     """
-    if kind == "oracle":
-        if scene_provider is None:
-            raise ValueError("perception 'oracle' needs a simulated scene (it reads the world's truth)")
-        return OracleSource(scene_provider, confirm_s=confirm_s)
-    if kind == "camera":
-        try:
-            perception = importlib.import_module("dms.perception")
-        except ImportError as exc:
-            raise ValueError(
-                f"perception 'camera' needs the dms.perception package, which is not installed: {exc}"
-            ) from None
-        if scene_provider is not None:
-            simulated: UserPositionSource = perception.camera_source(
-                robot, scene_provider, clock, perception_params, seed=seed, frame_rate=frame_rate
-            )
-            return simulated
-        if frame_rate is not None:
-            perception_params = perception.params_for_frame_rate(perception_params, frame_rate)
-        detector: UserPositionSource = perception.UserDetector(robot.camera, perception_params, clock=clock)
-        return detector
-    raise ValueError(f"unknown perception {kind!r} (known: {', '.join(POSITION_SOURCE_KINDS)})")
+    if kind != "camera":
+        raise ValueError(
+            f"unknown position source {kind!r} on a robot (known: {', '.join(ROBOT_SOURCE_KINDS)}; "
+            "'oracle' reads a simulated world: mini sim)"
+        )
+    params = perception_params if perception_params is not None else PerceptionParams()
+    if frame_rate is not None:
+        params = params_for_frame_rate(params, frame_rate)
+    return UserDetector(robot.camera, params, clock=clock)

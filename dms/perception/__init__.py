@@ -5,7 +5,10 @@
 - :class:`FusionWindow`: the 15-frame vote between body and face;
 - :class:`UserDetector`: all of it on a :class:`~mini_hw.devices.camera.Camera`, with the
   :class:`~dms.user_position.PositionTracker`; it is a :class:`~dms.user_position.UserPositionSource`.
-- :func:`camera_source`: a fake robot's camera rendering a simulated scene, and a detector on it.
+- :func:`params_for_frame_rate`: the frame-counted settings at the rate the detector really runs.
+
+The detector on a fake camera rendering a simulated scene is the simulation's
+(:mod:`dms.simulation.perception`).
 
 Parameters: :class:`PerceptionParams`, the ``[perception]`` config table. See ``docs/perception.md``.
 """
@@ -15,10 +18,11 @@ from dms.perception.detector import PerceptionStats, UserDetector
 from dms.perception.face import Box, FaceDetector
 from dms.perception.fusion import FusionWindow
 from dms.perception.params import FaceParams, FusionParams, MovementParams, PerceptionParams, TorsoParams
-from dms.perception.sim import camera_source, params_for_frame_rate, visible_detection
+from dms.perception.rate import PAPER_FPS, params_for_frame_rate
 from dms.user_position import Detection, PositionTracker, UserPosition
 
 __all__ = [
+    "PAPER_FPS",
     "BodyDetector",
     "Box",
     "Detection",
@@ -36,9 +40,7 @@ __all__ = [
     "TorsoParams",
     "UserDetector",
     "UserPosition",
-    "camera_source",
     "change_matrix",
     "grey_code",
     "params_for_frame_rate",
-    "visible_detection",
 ]

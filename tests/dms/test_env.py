@@ -7,8 +7,8 @@ import random
 import numpy as np
 import pytest
 
-from dms.env import MiniDmsEnv
 from dms.params import ACTION_NAMES
+from dms.simulation.env import MiniDmsEnv
 
 
 def test_reset_and_step() -> None:
@@ -93,7 +93,7 @@ def test_with_gymnasium_spaces() -> None:
 
 
 def test_stand_in_space_without_gymnasium() -> None:
-    from dms.env import DiscreteSpace
+    from dms.simulation.env import DiscreteSpace
 
     space = DiscreteSpace(3)
     space.seed(1)
@@ -108,7 +108,7 @@ def test_registered_gymnasium_env_passes_the_passive_checker() -> None:
     gymnasium = pytest.importorskip("gymnasium")
     import warnings
 
-    import dms.gym_env  # noqa: F401 - registers MiniDms-v0
+    import dms.simulation.gym_env  # noqa: F401 - registers MiniDms-v0
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # any complaint of the checker fails the test

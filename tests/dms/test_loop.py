@@ -12,7 +12,7 @@ from dms.learning import QTable
 from dms.loop import Decision, DmsLoop
 from dms.params import DmsParams, InnateValue, LearningParams, PhaseParams, paper_drives
 from dms.policy import PolicyBook
-from dms.sources import OracleSource, detection_from_scene, make_position_source
+from dms.simulation.sources import OracleSource, detection_from_scene, make_simulated_source
 from dms.user_position import Detection, UserPosition
 from hal_fakes.world.scene import SceneState, StaticScene
 from mini_hw.clock import SimulatedClock
@@ -54,11 +54,13 @@ def test_detection_from_scene() -> None:
     assert detection_from_scene(SceneState(present=True, distance_m=2.0, seated=True)) is Detection.FAR
 
 
-def test_make_position_source_rejects_unknown_kinds(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
+def test_position_sources_reject_unknown_kinds(fake_robot: Robot, sim_clock: SimulatedClock) -> None:
+    from dms.sources import make_position_source
+
     with pytest.raises(ValueError, match="unknown perception"):
-        make_position_source("sonar", fake_robot, StaticScene(), sim_clock)
-    with pytest.raises(ValueError, match="needs a simulated scene"):
-        make_position_source("oracle", fake_robot, None, sim_clock)
+        make_simulated_source("sonar", fake_robot, StaticScene(), sim_clock)
+    with pytest.raises(ValueError, match="'oracle' reads a simulated world"):
+        make_position_source("oracle", fake_robot, sim_clock)
 
 
 def test_no_action_without_a_dominant_motivation(fake_robot: Robot, sim_clock: SimulatedClock) -> None:

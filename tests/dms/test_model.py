@@ -12,13 +12,13 @@ from hypothesis import strategies as st
 from dms.learning import QTable, boltzmann_choice, boltzmann_probabilities, q_update
 from dms.model import Drive, dominant_index, motivation_intensity, stimulus_for, wellbeing, wellbeing_pct
 from dms.params import DmsParams, InnateValue, LearningParams, paper_drives
+from dms.simulation.testing import loop_machine
 from dms.testing import (
     DriveMachine,
     dms_params,
     drive_machine,
     drive_params,
     finite_q,
-    loop_machine,
     temperatures,
     time_steps,
 )

@@ -16,7 +16,9 @@ from pathlib import Path
 from mini_hw.cli import main
 
 PINNED = Path(__file__).parent / "data" / "seed0_summary.json"
-TRACE_COLUMNS = ("t_s", "phase", "interaction", "rest", "social", "relax", "dominant", "user", "action", "wellbeing_pct")
+TRACE_COLUMNS = (
+    "t_s", "phase", "interaction", "rest", "social", "relax", "dominant", "user", "action", "wellbeing_pct",
+)  # fmt: skip
 
 
 def trace_digest(path: Path) -> str:

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from dms.check import evaluate, format_check
-from dms.cli import parse_seeds
-from dms.sim import PAPER_POLICY, Simulation, matches_paper_policy, run_paper, trace_header
+from dms.simulation.cli import parse_seeds
+from dms.simulation.check import evaluate, format_check
+from dms.simulation.sim import PAPER_POLICY, Simulation, matches_paper_policy, run_paper, trace_header
 from mini_hw.cli import main
 
 TRACE_COLUMNS = "t_s,phase,interaction,rest,social,relax,dominant,user,action,wellbeing_pct"
@@ -175,7 +175,7 @@ def test_config_sets_the_parameters(tmp_path: Path) -> None:
 def test_trace_header_and_row() -> None:
     from dms.loop import Tick
     from dms.params import DmsParams
-    from dms.sim import trace_row
+    from dms.simulation.sim import trace_row
     from dms.user_position import UserPosition
 
     assert ",".join(trace_header(DmsParams())) == TRACE_COLUMNS
@@ -200,7 +200,7 @@ def test_seed_parsing_and_evaluation() -> None:
 
 
 def test_progress_bar_only_when_enabled() -> None:
-    from dms.sim import Progress
+    from dms.simulation.sim import Progress
 
     stream = io.StringIO()
     p = Progress(600.0, enabled=True, stream=stream, label="seed 0")
@@ -249,7 +249,7 @@ def test_the_camera_path_runs_the_real_detector_on_rendered_frames(tmp_path: Pat
     summary = json.loads((out / "summary.json").read_text())
     assert summary["perception"] == "camera"
     # The seam hands the simulation a real detector reading the fake camera's rendered frames.
-    from dms.sim import Simulation
+    from dms.simulation.sim import Simulation
 
     sim = Simulation(seed=1, perception="camera")
     try:

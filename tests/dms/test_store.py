@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from dms.params import DmsParams, PhaseParams
 from dms.policy import PolicyBook, Schedule
-from dms.sim import Simulation
+from dms.simulation.sim import Simulation
 from dms.store import PolicyStore, StoreError
 from dms.testing import finite_q
 

@@ -6,7 +6,8 @@ import bisect
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-from dms.perception import PerceptionParams, UserDetector, params_for_frame_rate, visible_detection
+from dms.perception import PerceptionParams, UserDetector, params_for_frame_rate
+from dms.simulation.perception import visible_detection
 from dms.user_position import Detection, UserPosition
 from hal_fakes import FakeCamera
 from hal_fakes.camera import FakeCameraParams

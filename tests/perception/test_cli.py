@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dms.perception.cli import Timeline, parse_scene
+from dms.simulation.perception_cli import Timeline, parse_scene
 from hal_fakes.world.scene import SceneState
 from mini_hw.cli import main
 

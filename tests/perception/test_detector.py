@@ -10,14 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dms.perception import (
-    FaceParams,
-    PerceptionParams,
-    UserDetector,
-    camera_source,
-    params_for_frame_rate,
-    visible_detection,
-)
+from dms.perception import FaceParams, PerceptionParams, UserDetector, params_for_frame_rate
+from dms.simulation.perception import camera_source, visible_detection
 from dms.user_position import Detection, UserPosition, UserPositionSource
 from hal_fakes import FakeCamera, fake_robot
 from hal_fakes.world.render import RenderParams, SceneRenderer

@@ -14,45 +14,19 @@ the parameters to that rate; see ``docs/perception.md`` for what it changes and 
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 from typing import TYPE_CHECKING, Any
 
 from dms.perception.detector import UserDetector
 from dms.perception.face import FaceDetector
 from dms.perception.params import FaceParams, PerceptionParams
+from dms.perception.rate import params_for_frame_rate
 from dms.user_position import Detection
 from mini_hw.clock import Clock
 
 if TYPE_CHECKING:
     from hal_fakes.world.render import RenderParams, SceneRenderer
     from hal_fakes.world.scene import SceneProvider, SceneState
-
-PAPER_FPS = 30.0
-"""The rate the paper's frame counts refer to (the DS325's)."""
-
-
-def params_for_frame_rate(
-    params: PerceptionParams | None, fps: float, *, keep_window_time: bool = False
-) -> PerceptionParams:
-    """``params`` adapted to a detector that processes ``fps`` frames per second.
-
-    The movement mask's life (``mask_max`` frames) is scaled to last as long in seconds as at
-    30 fps (at least 2 frames, so a point survives the frame after it moved). The fusion window
-    keeps its 15 frames by default, as the paper's vote does, which makes it ``15 / fps`` seconds
-    long (15 s at 1 fps: a change is reported about 2/3 of that, 10 s, after it happens); with
-    ``keep_window_time=True`` it is shrunk to keep 0.5 s (at least 3 frames; at 1 fps that is a
-    3-frame vote over 3 s).
-    """
-    if not fps > 0:
-        raise ValueError(f"fps must be > 0, got {fps}")
-    p = params or PerceptionParams()
-    ratio = fps / PAPER_FPS
-    movement = dataclasses.replace(p.movement, mask_max=max(2, round(p.movement.mask_max * ratio)))
-    fusion = p.fusion
-    if keep_window_time:
-        fusion = dataclasses.replace(p.fusion, window=max(3, round(p.fusion.window * ratio)))
-    return dataclasses.replace(p, movement=movement, fusion=fusion)
 
 
 def camera_source(

@@ -30,7 +30,7 @@ from typing import Any
 from dms.loop import DmsLoop
 from dms.params import ACTION_NAMES, POSITION_NAMES, DmsParams, PhaseParams
 from dms.policy import PolicyBook
-from dms.sources import make_position_source
+from dms.simulation.sources import make_simulated_source
 from hal_fakes.robot import fake_robot
 from hal_fakes.sim_user import SimParams, SimulatedUser
 from mini_hw.clock import SimulatedClock
@@ -123,9 +123,9 @@ class MiniDmsEnv:
                                    room_distance_m=self.sim.room_distance_m,
                                    seated_distance_m=self.sim.seated_distance_m)  # fmt: skip
         self._user.robot_utterances = frozenset(self.params.behaviours.attract_attention.utterances)
-        source = make_position_source(self.perception, self._robot, self._user, self._clock,
-                                      confirm_s=self.params.confirm_s, frame_rate=1.0 / self.params.tick_s,
-                                      seed=seed)  # fmt: skip
+        source = make_simulated_source(self.perception, self._robot, self._user, self._clock,
+                                       confirm_s=self.params.confirm_s, frame_rate=1.0 / self.params.tick_s,
+                                       seed=seed)  # fmt: skip
         self._loop = DmsLoop(self._robot, source, self.params, policies=PolicyBook(self.params),
                              user_id=self.profile_name, rng=random.Random(seed * 2), advance_schedule=False,
                              external_decisions=True)  # fmt: skip

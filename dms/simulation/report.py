@@ -1,5 +1,5 @@
 """The files of ``mini sim paper``: summary.json, report.md, wellbeing.png and q_table.csv
-(trace.csv is streamed by :class:`dms.sim.Simulation` while it runs).
+(trace.csv is streamed by :class:`dms.simulation.sim.Simulation` while it runs).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from typing import Any
 
 from dms.learning import QTable
 from dms.params import POSITION_NAMES
-from dms.sim import PAPER_POLICY, PAPER_WELLBEING, SimResult
+from dms.simulation.sim import PAPER_POLICY, PAPER_WELLBEING, SimResult
 
 ACTION_LABELS = {"play_game": "Play game", "attract_attention": "Attract attention", "sleep": "Sleep", "none": "-"}
 
@@ -90,7 +90,7 @@ def report_markdown(result: SimResult, *, plot_name: str | None = "wellbeing.png
         "| session | mean (%) | std (%) | actions started |",
         "|---|---|---|---|",
     ]
-    from dms.sim import mean_std
+    from dms.simulation.sim import mean_std
 
     for name in result.phases:
         m, s = mean_std(result.wellbeing[name])

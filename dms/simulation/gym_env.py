@@ -1,10 +1,10 @@
 """The scenario environment as a real :class:`gymnasium.Env` (needs the ``gym`` extra).
 
-:class:`~dms.env.MiniDmsEnv` follows Gymnasium's API without depending on it; this subclass is
+:class:`~dms.simulation.env.MiniDmsEnv` follows Gymnasium's API without depending on it; this subclass is
 also a ``gymnasium.Env``, so Gymnasium's wrappers, vector environments and ``check_env`` accept it,
 and it is registered as ``"MiniDms-v0"``::
 
-    import gymnasium, dms.gym_env
+    import gymnasium, dms.simulation.gym_env
     env = gymnasium.make("MiniDms-v0", episode_s=3600.0)
 """
 
@@ -14,7 +14,7 @@ from typing import Any
 
 import gymnasium
 
-from dms.env import MiniDmsEnv
+from dms.simulation.env import MiniDmsEnv
 
 ENV_ID = "MiniDms-v0"
 
@@ -33,4 +33,4 @@ class GymMiniDmsEnv(MiniDmsEnv, gymnasium.Env):
 
 
 if ENV_ID not in gymnasium.registry:
-    gymnasium.register(id=ENV_ID, entry_point="dms.gym_env:GymMiniDmsEnv")
+    gymnasium.register(id=ENV_ID, entry_point="dms.simulation.gym_env:GymMiniDmsEnv")

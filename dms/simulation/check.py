@@ -15,20 +15,20 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
-from dms.sim import PAPER_POLICY, matches_paper_policy
+from dms.simulation.sim import PAPER_POLICY, matches_paper_policy
 
 
 def _run(job: tuple[int, str | None, str, str | None]) -> dict[str, Any]:
     seed, config, perception, out = job
     from dms.params import DmsParams
-    from dms.sim import Simulation
+    from dms.simulation.sim import Simulation
     from hal_fakes.sim_user import SimParams
     from mini_hw.config import load_config
 
     cfg = load_config(config)
     params, sim = cfg.section("dms", DmsParams), cfg.section("sim", SimParams)
     if out is not None:
-        from dms.report import write_outputs
+        from dms.simulation.report import write_outputs
 
         path = Path(out) / f"seed-{seed}"
         path.mkdir(parents=True, exist_ok=True)

@@ -4,7 +4,7 @@ One :class:`Simulation` is a fake robot on a :class:`~mini_hw.clock.SimulatedClo
 :class:`~hal_fakes.sim_user.SimulatedUser`, a position source (``oracle`` or ``camera``) and a
 :class:`~dms.loop.DmsLoop`, ticked once per simulated second through the four phases (exploration
 180, 90 and 60 min, exploitation 40 min). It streams ``trace.csv`` and returns a :class:`SimResult`
-with the wellbeing statistics and the learned policy; :mod:`dms.report` writes the other files.
+with the wellbeing statistics and the learned policy; :mod:`dms.simulation.report` writes the other files.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from dms.learning import QTable
 from dms.loop import Decision, DmsLoop, Tick
 from dms.params import DmsParams
 from dms.policy import PolicyBook
-from dms.sources import make_position_source
+from dms.simulation.sources import make_simulated_source
 from hal_fakes.robot import fake_robot
 from hal_fakes.sim_user import SimParams, SimulatedUser, UserProfile
 from mini_hw.clock import SimulatedClock
@@ -209,7 +209,7 @@ class Simulation:
             seated_distance_m=self.sim.seated_distance_m,
         )
         self.user.robot_utterances = frozenset(self.params.behaviours.attract_attention.utterances)
-        self.source = make_position_source(
+        self.source = make_simulated_source(
             perception,
             self.robot,
             self.user,
