@@ -10,8 +10,8 @@ import argparse
 import json
 import sys
 
-from dms.simulation.cli import parse_seeds
 from dms.simulation.check import check_seeds, format_check
+from dms.simulation.cli import parse_seeds
 
 
 def main() -> int:

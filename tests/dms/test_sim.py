@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from dms.simulation.cli import parse_seeds
 from dms.simulation.check import evaluate, format_check
+from dms.simulation.cli import parse_seeds
 from dms.simulation.sim import PAPER_POLICY, Simulation, matches_paper_policy, run_paper, trace_header
 from mini_hw.cli import main
 
