@@ -105,7 +105,9 @@ def bench_vad(quick: bool) -> None:
 
 
 def bench_can(quick: bool) -> None:
-    from drivers.bodyboard.leds import CanLedParams, CanLeds
+    from drivers.bodyboard.leds import CanLeds
+    from drivers.bodyboard.link import BodyBoardLink
+    from drivers.bodyboard.params import BodyBoardParams
     from drivers.bodyboard.touch import CanTouchParams, CanTouchSensors
     from hal_fakes.emulators.bodyboard import BodyBoardEmulator
     from mini_hw.clock import MonotonicClock
@@ -116,8 +118,8 @@ def bench_can(quick: bool) -> None:
     n = 300 if quick else 2000
     print("### Body board on the python-can virtual bus\n")
     with BodyBoardEmulator(channel, clock=clock, poll_s=0.001):
-        leds = CanLeds(CanLedParams(interface="virtual", channel=channel, ack_timeout_s=0.5), clock=clock)
-        with leds:
+        board = BodyBoardLink(BodyBoardParams(interface="virtual", channel=channel, ack_timeout_s=0.5), clock=clock)
+        with board, CanLeds(resource=board) as leds:
             rtt = []
             for i in range(n):
                 t0 = time.perf_counter()
@@ -132,11 +134,10 @@ def bench_can(quick: bool) -> None:
     for debounce in (0.0, 0.03):
         channel = f"bench-{uuid.uuid4().hex[:6]}"
         with BodyBoardEmulator(channel, clock=clock, poll_s=0.001) as emu:
-            touch = CanTouchSensors(
-                CanTouchParams(interface="virtual", channel=channel, debounce_s=debounce), clock=clock
-            )
+            board = BodyBoardLink(BodyBoardParams(interface="virtual", channel=channel), clock=clock)
+            touch = CanTouchSensors(CanTouchParams(debounce_s=debounce), resource=board)
             pause = threading.Event()
-            with touch:
+            with board, touch:
                 lat = []
                 for i in range(n // 10 if debounce else n // 4):
                     touch.poll_events()

@@ -2,7 +2,9 @@
 
 One table per device names its ``driver`` and gives that driver's parameters; a missing table means
 the fake. Other top-level tables (``[dms]``, ``[perception]``...) belong to the layers above the
-HAL, which read them with :meth:`RobotConfig.section`. Every mistake is reported as one
+HAL, which read them with :meth:`RobotConfig.section`. ``[resources.<name>]`` tables declare what
+several devices share (a bus, a board: :mod:`mini_hw.resources`); a device table names one with
+``resource = "<name>"``. Every mistake is reported as one
 :class:`~mini_hw.errors.ConfigError` that names the file, the table and the key.
 """
 
@@ -26,6 +28,9 @@ DEFAULT_DRIVER = "fake"
 SECTIONS: set[str] = {"robot", "dms", "perception", "sim"}
 """Top-level tables that are not devices; the layers that own them validate their content."""
 
+RESOURCES = "resources"
+"""The table of shared resources (``[resources.<name>]``, each with a ``type``)."""
+
 
 @dataclass(frozen=True)
 class DeviceConfig:
@@ -34,6 +39,18 @@ class DeviceConfig:
     kind: str
     driver: str
     driver_class: type
+    params: Any
+    resource: str | None = None
+    """The name of the ``[resources.<name>]`` table this device shares, if its driver needs one."""
+
+
+@dataclass(frozen=True)
+class ResourceConfig:
+    """One shared resource: its type's class and validated parameters."""
+
+    name: str
+    type_name: str
+    resource_class: type
     params: Any
 
 
@@ -44,6 +61,7 @@ class RobotConfig:
     devices: dict[str, DeviceConfig]
     sections: dict[str, dict[str, Any]] = field(default_factory=dict)
     source: str = "<defaults>"
+    resources: dict[str, ResourceConfig] = field(default_factory=dict)
 
     def section(self, name: str, cls: type[T]) -> T:
         """Build the dataclass ``cls`` from table ``[name]`` (defaults when the table is absent)."""
@@ -75,35 +93,103 @@ def load_config(path: str | Path | None = None) -> RobotConfig:
 def parse_config(data: Mapping[str, Any], *, source: str = "<inline>") -> RobotConfig:
     """Validate an already-parsed TOML document."""
     for key in data:
-        if key not in DEVICE_KINDS and key not in SECTIONS:
-            known = ", ".join([*DEVICE_KINDS, *sorted(SECTIONS)])
+        if key not in DEVICE_KINDS and key not in SECTIONS and key != RESOURCES:
+            known = ", ".join([*DEVICE_KINDS, *sorted(SECTIONS), RESOURCES])
             raise ConfigError(f"unknown table (known: {known})", file=source, key=key)
+    resources = _resource_configs(_table(data, RESOURCES, source), source)
     devices: dict[str, DeviceConfig] = {}
     for kind in DEVICE_KINDS:
-        table = data.get(kind, {})
-        if not isinstance(table, Mapping):
-            raise ConfigError(f"must be a table, got {type(table).__name__}", file=source, key=kind)
-        devices[kind] = _device_config(kind, table, source)
-    sections = {}
-    for name in SECTIONS:
-        if name in data:
-            if not isinstance(data[name], Mapping):
-                raise ConfigError(f"must be a table, got {type(data[name]).__name__}", file=source, key=name)
-            sections[name] = dict(data[name])
-    return RobotConfig(devices, sections, source)
+        devices[kind] = _device_config(kind, _table(data, kind, source), source, resources)
+    sections = {name: dict(_table(data, name, source)) for name in SECTIONS if name in data}
+    return RobotConfig(devices, sections, source, resources)
 
 
-def _device_config(kind: str, table: Mapping[str, Any], source: str) -> DeviceConfig:
+def _table(data: Mapping[str, Any], key: str, source: str, device: str | None = None) -> Mapping[str, Any]:
+    table = data.get(key, {})
+    if not isinstance(table, Mapping):
+        raise ConfigError(f"must be a table, got {type(table).__name__}", file=source, device=device, key=key)
+    return table
+
+
+def _string(table: dict[str, Any], key: str, default: str | None, source: str, where: str) -> str | None:
+    value = table.pop(key, default)
+    if value is not None and not isinstance(value, str):
+        raise ConfigError(f"must be a string, got {value!r}", file=source, device=where, key=key)
+    return value
+
+
+def _params(cls: type, table: dict[str, Any], source: str, where: str, what: str) -> Any:
+    try:
+        return build_params(cls, table)
+    except ParamError as exc:
+        raise ConfigError(f"{exc.message} ({what})", file=source, device=where, key=exc.key) from None
+
+
+def _resource_configs(tables: Mapping[str, Any], source: str) -> dict[str, ResourceConfig]:
+    from mini_hw.resources import load_resource_type  # (it imports this module's types)
+
+    resources = {}
+    for name in tables:
+        where = f"{RESOURCES}.{name}"
+        table = dict(_table(tables, name, source, RESOURCES))
+        type_name = _string(table, "type", None, source, where)
+        if type_name is None:
+            raise ConfigError("missing key: every resource names its type", file=source, device=where, key="type")
+        try:
+            cls = load_resource_type(type_name)
+        except DriverUnavailableError as exc:
+            raise ConfigError(exc.message, file=source, device=where, key="type") from exc
+        params = _params(cls.Params, table, source, where, f"resource type {type_name!r}")
+        resources[name] = ResourceConfig(name, type_name, cls, params)
+    return resources
+
+
+def _device_config(
+    kind: str, table: Mapping[str, Any], source: str, resources: Mapping[str, ResourceConfig]
+) -> DeviceConfig:
     params_table = dict(table)
-    driver = params_table.pop("driver", DEFAULT_DRIVER)
-    if not isinstance(driver, str):
-        raise ConfigError(f"must be a string, got {driver!r}", file=source, device=kind, key="driver")
+    driver = _string(params_table, "driver", DEFAULT_DRIVER, source, kind) or DEFAULT_DRIVER
     try:
         cls = load_driver(kind, driver)
     except DriverUnavailableError as exc:
         raise ConfigError(exc.message, file=source, device=kind, key="driver") from exc
-    try:
-        params = build_params(cls.Params, params_table)
-    except ParamError as exc:
-        raise ConfigError(f"{exc.message} (driver {driver!r})", file=source, device=kind, key=exc.key) from None
-    return DeviceConfig(kind, driver, cls, params)
+    resource = _string(params_table, "resource", None, source, kind)
+    _check_resource(cls, driver, resource, resources, source, kind)
+    params = _params(cls.Params, params_table, source, kind, f"driver {driver!r}")
+    return DeviceConfig(kind, driver, cls, params, resource)
+
+
+def _check_resource(
+    cls: type, driver: str, resource: str | None, resources: Mapping[str, ResourceConfig], source: str, kind: str
+) -> None:
+    """The device names a resource exactly when its driver needs one, and of the right type."""
+    needed: type | None = getattr(cls, "Resource", None)
+    if needed is None:
+        if resource is not None:
+            raise ConfigError(f"driver {driver!r} uses no shared resource", file=source, device=kind, key="resource")
+        return
+    if resource is None:
+        of_type = [name for name, res in resources.items() if issubclass(res.resource_class, needed)]
+        type_name = getattr(needed, "type_name", needed.__name__)
+        name = of_type[0] if of_type else type_name
+        declare = "" if of_type else f"declare [{RESOURCES}.{name}] with type = {type_name!r} and "
+        raise ConfigError(
+            f"driver {driver!r} shares its {needed.__name__} with other devices: {declare}write "
+            f"resource = {name!r} here (docs/config.md, 'Shared resources')",
+            file=source,
+            device=kind,
+            key="resource",
+        )
+    if resource not in resources:
+        known = ", ".join(sorted(resources)) or "none declared"
+        raise ConfigError(
+            f"no [{RESOURCES}.{resource}] table (known: {known})", file=source, device=kind, key="resource"
+        )
+    if not issubclass(resources[resource].resource_class, needed):
+        raise ConfigError(
+            f"[{RESOURCES}.{resource}] is a {resources[resource].type_name!r}, "
+            f"driver {driver!r} needs a {needed.__name__}",
+            file=source,
+            device=kind,
+            key="resource",
+        )

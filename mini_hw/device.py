@@ -39,12 +39,15 @@ class Device(abc.ABC):
     """A piece of Mini's hardware, real or fake.
 
     Subclasses set ``kind`` (the device slot it fills: ``"camera"``, ``"servos"``...) and
-    ``Params`` (a frozen dataclass of the parameters the config may give it). Construction never
-    touches hardware; :meth:`open` does.
+    ``Params`` (a frozen dataclass of the parameters the config may give it); a driver that shares
+    a bus or board with other devices sets ``Resource`` to the :class:`~mini_hw.resources.Resource`
+    class it needs and takes it as the ``resource=`` keyword. Construction never touches
+    hardware; :meth:`open` does.
     """
 
     kind: ClassVar[str] = "device"
     Params: ClassVar[type[Any]] = NoParams
+    Resource: ClassVar[type[Any] | None] = None
 
     def __init__(self, params: Any = None, *, clock: Clock | None = None, name: str | None = None):
         self.params = params if params is not None else self.Params()

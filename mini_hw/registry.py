@@ -22,8 +22,6 @@ from mini_hw.errors import DriverUnavailableError
 ENTRY_POINT_GROUP = "mini_hw.drivers"
 
 
-
-
 def all_drivers() -> dict[str, dict[str, str]]:
     """Device kind -> driver name -> ``module:Class``, for every kind (empty where none is installed).
 
@@ -53,17 +51,35 @@ def load_driver(kind: str, driver: str) -> type[Device]:
     drivers = available_drivers(kind)
     if driver not in drivers:
         raise DriverUnavailableError(kind, f"unknown driver {driver!r} (available: {', '.join(sorted(drivers))})")
+    cls = _import_target(drivers[driver], kind, f"driver {driver!r}")
     target = drivers[driver]
-    module_name, _, class_name = target.partition(":")
-    try:
-        module = importlib.import_module(module_name)
-    except ImportError as exc:
-        raise DriverUnavailableError(kind, f"driver {driver!r} cannot be imported from {module_name!r}: {exc}") from exc
-    try:
-        cls = getattr(module, class_name)
-    except AttributeError:
-        raise DriverUnavailableError(kind, f"driver {driver!r}: {module_name!r} has no {class_name!r}") from None
     interface = DEVICE_KINDS[kind]
     if not (isinstance(cls, type) and issubclass(cls, interface)):
         raise DriverUnavailableError(kind, f"driver {driver!r} ({target}) does not implement {interface.__name__}")
     return typing.cast(type[Device], cls)
+
+
+def import_entry_point(group: str, name: str, *, what: str) -> object:
+    """Import the object that entry point ``name`` of ``group`` names (the first one wins).
+
+    Raises :class:`DriverUnavailableError` for an unknown name or an import that fails.
+    """
+    targets: dict[str, str] = {}
+    for ep in metadata.entry_points(group=group):
+        targets.setdefault(ep.name, ep.value)
+    if name not in targets:
+        raise DriverUnavailableError(group, f"unknown {what} {name!r} (available: {', '.join(sorted(targets))})")
+    return _import_target(targets[name], group, f"{what} {name!r}")
+
+
+def _import_target(target: str, where: str, label: str) -> object:
+    """``module:attribute`` imported, with errors that name ``label``."""
+    module_name, _, attribute = target.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise DriverUnavailableError(where, f"{label} cannot be imported from {module_name!r}: {exc}") from exc
+    try:
+        return getattr(module, attribute)
+    except AttributeError:
+        raise DriverUnavailableError(where, f"{label}: {module_name!r} has no {attribute!r}") from None

@@ -5,7 +5,7 @@ from __future__ import annotations
 import contextlib
 from pathlib import Path
 from types import TracebackType
-from typing import Any, cast
+from typing import Any
 
 from mini_hw.clock import Clock, MonotonicClock
 from mini_hw.config import RobotConfig, load_config
@@ -13,15 +13,17 @@ from mini_hw.device import Device, DeviceHealth
 from mini_hw.devices import DEVICE_KINDS, Camera, Eyes, Leds, Servos, Speaker, Tablet, TouchSensors, VoiceActivity
 from mini_hw.errors import HalError
 from mini_hw.events import FaultEvent
+from mini_hw.resources import Resource, build_device, build_resources
 
 
 class Robot:
     """Mini's devices behind their interfaces.
 
     Build it from a config with :meth:`from_config` (no config: every device is a fake), or from
-    device objects directly. ``open()`` opens every device, and if one fails closes those already
-    open before re-raising; ``close()`` first sends the servos to their rest pose and turns their
-    torque off, then closes everything; it is idempotent and never stops half-way.
+    device objects directly. ``open()`` opens the shared resources (:mod:`mini_hw.resources`), then
+    every device, and if one fails closes those already open before re-raising; ``close()`` first
+    sends the servos to their rest pose and turns their torque off, then closes every device and
+    after them the resources; it is idempotent and never stops half-way.
     """
 
     camera: Camera
@@ -33,7 +35,14 @@ class Robot:
     tablet: Tablet
     speaker: Speaker
 
-    def __init__(self, devices: dict[str, Device], *, clock: Clock, config: RobotConfig | None = None):
+    def __init__(
+        self,
+        devices: dict[str, Device],
+        *,
+        clock: Clock,
+        config: RobotConfig | None = None,
+        resources: dict[str, Resource] | None = None,
+    ):
         missing = [k for k in DEVICE_KINDS if k not in devices]
         if missing:
             raise ValueError(f"a robot needs every device; missing: {', '.join(missing)}")
@@ -45,6 +54,7 @@ class Robot:
             setattr(self, kind, device)
         self.speaker.attach_mouth(self.leds)  # the mouth LEDs follow the loudness of speech
         self.devices: dict[str, Device] = dict(devices)
+        self.resources: dict[str, Resource] = dict(resources or {})
         self.clock = clock
         self.config = config
         self._open = False
@@ -55,10 +65,9 @@ class Robot:
         """Create (not open) the devices the config names, all sharing one clock."""
         cfg = config if isinstance(config, RobotConfig) else load_config(config)
         clock = clock if clock is not None else MonotonicClock()
-        devices: dict[str, Device] = {}
-        for kind, dev_cfg in cfg.devices.items():
-            devices[kind] = cast(Device, dev_cfg.driver_class(dev_cfg.params, clock=clock, name=kind))
-        return cls(devices, clock=clock, config=cfg)
+        resources = build_resources(cfg, clock)
+        devices = {kind: build_device(dev_cfg, clock, resources) for kind, dev_cfg in cfg.devices.items()}
+        return cls(devices, clock=clock, config=cfg, resources=resources)
 
     @property
     def is_open(self) -> bool:
@@ -68,15 +77,16 @@ class Robot:
         """Open every device; on failure close the ones already opened and re-raise."""
         if self._open:
             return
-        opened: list[Device] = []
+        opened: list[Device | Resource] = []
+        parts: list[Device | Resource] = [*self.resources.values(), *self.devices.values()]
         try:
-            for device in self.devices.values():
-                device.open()
-                opened.append(device)
+            for part in parts:
+                part.open()
+                opened.append(part)
         except BaseException:
-            for device in reversed(opened):
+            for part in reversed(opened):
                 with contextlib.suppress(HalError):
-                    device.close()
+                    part.close()
             raise
         self._open = True
 
@@ -90,9 +100,10 @@ class Robot:
             self._rest_servos()
         except HalError as exc:
             errors.append(exc)
-        for device in self.devices.values():
+        parts: list[Device | Resource] = [*self.devices.values(), *self.resources.values()]
+        for part in parts:
             try:
-                device.close()
+                part.close()
             except HalError as exc:
                 errors.append(exc)
         self._open = False

@@ -11,7 +11,8 @@ import threading
 from dataclasses import dataclass
 from typing import Any
 
-from drivers.bodyboard.link import BodyBoardLink, BusParams, LinkedDevice, acquire_link
+from drivers.bodyboard.link import BodyBoardLink
+from drivers.bodyboard.linked import LinkedDevice
 from mini_hw.clock import Clock
 from mini_hw.devices.leds import RGB, CheekSide, Leds
 from mini_hw.errors import HalError
@@ -19,11 +20,9 @@ from mini_hw.events import FaultEvent
 
 
 @dataclass(frozen=True)
-class CanLedParams(BusParams):
-    """The body board's LEDs; same bus settings as the touch pads when both are on one board."""
-
-    def __post_init__(self) -> None:
-        self.check_bus_params()
+class CanLedParams:
+    """The body board's LEDs take no parameters of their own: the bus settings are the board's
+    (``[resources.<name>]``, :class:`~drivers.bodyboard.params.BodyBoardParams`)."""
 
 
 class CanLeds(LinkedDevice, Leds):
@@ -32,23 +31,15 @@ class CanLeds(LinkedDevice, Leds):
 
     Params = CanLedParams
 
-    def __init__(self, params: Any = None, *, clock: Clock | None = None, name: str | None = None):
-        super().__init__(params, clock=clock, name=name)
-        self._link: BodyBoardLink | None = None
+    def __init__(
+        self, params: Any = None, *, resource: BodyBoardLink, clock: Clock | None = None, name: str | None = None
+    ):
+        super().__init__(params, resource=resource, clock=clock, name=name)
         self._send_lock = threading.Lock()
         self.restores = 0
         """How many times the LED state was sent again after the board rebooted."""
 
-    def _open(self) -> None:
-        self._link = acquire_link(self.params, self.clock, self.name, self)
-
     # -- listener callbacks ------------------------------------------------------------------
-    def on_touch_status(self, mask: int, t: float) -> None:
-        """Not an LED matter."""
-
-    def on_tick(self, now: float) -> None:
-        """Nothing timed on the LED side."""
-
     def on_board_restart(self, now: float) -> None:
         """The board rebooted and shows nothing: send it the last state again (from the reader
         thread, so without waiting for acknowledgements)."""
@@ -67,9 +58,6 @@ class CanLeds(LinkedDevice, Leds):
             self._faults.put(FaultEvent(self.name, now, exc))
             return
         self.restores += 1
-
-    def on_fault(self, error: HalError | None, t: float, recovered: bool) -> None:
-        self._faults.put(FaultEvent(self.name, t, error, recovered))
 
     # -- hooks -------------------------------------------------------------------------------
     def _set_heart(self, color: RGB, bpm: float) -> None:

@@ -13,12 +13,13 @@ from dataclasses import dataclass
 from typing import Any
 
 from drivers.bodyboard.debounce import PadDebouncer
-from drivers.bodyboard.link import BodyBoardLink, BusParams, LinkedDevice, acquire_link, release_link
+from drivers.bodyboard.link import BodyBoardLink
+from drivers.bodyboard.linked import LinkedDevice
 from drivers.bodyboard.protocol import MAX_PADS
 from mini_hw.clock import Clock
 from mini_hw.devices.touch import TouchEvent, TouchParams, TouchSensors
-from mini_hw.errors import DeviceInitError, HalError
-from mini_hw.events import EventQueue, FaultEvent
+from mini_hw.errors import DeviceInitError
+from mini_hw.events import EventQueue
 
 CONFIRM_GRACE_S = 0.01
 """When no new frame arrives, a pending change is confirmed by the clock only this long after its
@@ -26,15 +27,15 @@ debounce time, so that a contradicting frame still in flight on the bus wins."""
 
 
 @dataclass(frozen=True)
-class CanTouchParams(TouchParams, BusParams):
-    """Touch pads on the body board. ``pads`` are named in the order of the board's bits."""
+class CanTouchParams(TouchParams):
+    """Touch pads on the body board. ``pads`` are named in the order of the board's bits; the bus
+    settings are the board's (``[resources.<name>]``)."""
 
     debounce_s: float = 0.03
     """A pad's new state must hold this long to count (0 disables debouncing)."""
 
     def __post_init__(self) -> None:
-        TouchParams.__post_init__(self)
-        self.check_bus_params()
+        super().__post_init__()
         if len(self.pads) > MAX_PADS:
             raise ValueError(f"the body board has at most {MAX_PADS} pads, got {len(self.pads)}")
         if not self.debounce_s >= 0:
@@ -46,9 +47,10 @@ class CanTouchSensors(LinkedDevice, TouchSensors):
 
     Params = CanTouchParams
 
-    def __init__(self, params: Any = None, *, clock: Clock | None = None, name: str | None = None):
-        super().__init__(params, clock=clock, name=name)
-        self._link: BodyBoardLink | None = None
+    def __init__(
+        self, params: Any = None, *, resource: BodyBoardLink, clock: Clock | None = None, name: str | None = None
+    ):
+        super().__init__(params, resource=resource, clock=clock, name=name)
         self._lock = threading.Lock()
         self._debouncer = PadDebouncer(self.params.pads, self.params.debounce_s)
         self._events: EventQueue[TouchEvent] = EventQueue()
@@ -61,20 +63,24 @@ class CanTouchSensors(LinkedDevice, TouchSensors):
         self._events = EventQueue()
         self._initialised = False
         self._first_status.clear()
-        link = acquire_link(self.params, self.clock, self.name, self)
-        self._link = link
-        if not self._initialised:
-            # The board answers the link's status request (or its 50 ms period) with the pads'
-            # state; wait for it so that state() is right from the first call.
+        super()._open()
+        link = self.resource
+        # The board answers a status request (and sends one every 50 ms) with the pads' state;
+        # wait for it so that state() is right from the first call.
+        timeout = link.params.open_timeout_s
+        try:
             link.request_status(self.name)
-            if not self._first_status.wait(self.params.open_timeout_s):
-                self._link = None
-                release_link(link, self)
-                raise DeviceInitError(
-                    self.name,
-                    f"no touch status from the body board on {link.where} "
-                    f"within {self.params.open_timeout_s:g} s (it sends heartbeats: is the touch controller up?)",
-                )
+            got = self._first_status.wait(timeout)
+        except BaseException:
+            self._close()
+            raise
+        if not got:
+            self._close()
+            raise DeviceInitError(
+                self.name,
+                f"no touch status from the body board on {link.where} "
+                f"within {timeout:g} s (it sends heartbeats: is the touch controller up?)",
+            )
 
     # -- listener callbacks (reader thread) --------------------------------------------------
     def on_touch_status(self, mask: int, t: float) -> None:
@@ -95,9 +101,6 @@ class CanTouchSensors(LinkedDevice, TouchSensors):
 
     def on_board_restart(self, now: float) -> None:
         """Nothing to restore: the board reports the pads' state itself."""
-
-    def on_fault(self, error: HalError | None, t: float, recovered: bool) -> None:
-        self._faults.put(FaultEvent(self.name, t, error, recovered))
 
     # -- the interface -----------------------------------------------------------------------
     def _state(self) -> dict[str, bool]:

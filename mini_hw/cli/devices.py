@@ -8,6 +8,7 @@ from typing import Any
 from mini_hw.clock import MonotonicClock
 from mini_hw.config import load_config
 from mini_hw.errors import HalError
+from mini_hw.resources import build_device, build_resources
 
 
 def register(sub: Any) -> None:
@@ -22,10 +23,21 @@ def run(args: argparse.Namespace) -> int:
     clock = MonotonicClock()
     failures = 0
     print(f"config: {cfg.source}")
+    resources = build_resources(cfg, clock)
+    broken: dict[str, str] = {}
+    for name, resource in resources.items():
+        try:
+            if not args.no_open:
+                resource.open()
+        except HalError as exc:
+            broken[name] = exc.message
     for kind, dev_cfg in cfg.devices.items():
         status = "not opened"
-        if not args.no_open:
-            device = dev_cfg.driver_class(dev_cfg.params, clock=clock, name=kind)
+        if dev_cfg.resource in broken:
+            status = f"failed: resource {dev_cfg.resource!r} did not open: {broken[dev_cfg.resource]}"
+            failures += 1
+        elif not args.no_open:
+            device = build_device(dev_cfg, clock, resources)
             try:
                 device.open()
                 health = device.health()
@@ -42,4 +54,6 @@ def run(args: argparse.Namespace) -> int:
                 except HalError as exc:
                     status += f" (close failed: {exc.message})"
         print(f"{kind:8} {dev_cfg.driver:12} {dev_cfg.driver_class.__name__:24} {status}")
+    for resource in resources.values():
+        resource.close()
     return 1 if failures else 0

@@ -8,9 +8,10 @@ from collections.abc import Callable, Iterator
 
 import pytest
 
-from drivers.bodyboard.leds import CanLedParams, CanLeds
-from drivers.bodyboard.link import BodyBoardLink, open_links
-from drivers.bodyboard.touch import CanTouchParams, CanTouchSensors
+from drivers.bodyboard.leds import CanLeds
+from drivers.bodyboard.link import BodyBoardLink
+from drivers.bodyboard.params import BodyBoardParams
+from drivers.bodyboard.touch import CanTouchSensors
 from hal_fakes.emulators.bodyboard import BodyBoardEmulator
 from mini_hw.clock import SimulatedClock
 
@@ -63,15 +64,26 @@ def emulator(channel: str, clock: SimulatedClock) -> Iterator[BodyBoardEmulator]
         assert emu.error is None, f"the emulator thread failed: {emu.error!r}"
 
 
-@pytest.fixture(autouse=True)
-def no_leaked_links() -> Iterator[None]:
-    yield
-    assert open_links() == [], "a test left a body-board link open"
+def board_link(channel: str, clock: SimulatedClock, **params: object) -> BodyBoardLink:
+    """A (closed) link to the board on the virtual ``channel``."""
+    return BodyBoardLink(BodyBoardParams(interface="virtual", channel=channel, **params), clock=clock)  # type: ignore[arg-type]
 
 
 @pytest.fixture
-def touch(channel: str, clock: SimulatedClock, emulator: BodyBoardEmulator) -> Iterator[CanTouchSensors]:
-    dev = CanTouchSensors(CanTouchParams(interface="virtual", channel=channel), clock=clock)
+def link(channel: str, clock: SimulatedClock, emulator: BodyBoardEmulator) -> Iterator[BodyBoardLink]:
+    """The board's link, opened, as a robot opens it before its devices."""
+    shared = board_link(channel, clock)
+    shared.open()
+    try:
+        yield shared
+        assert shared.attached == (), "a test left a device attached to the body-board link"
+    finally:
+        shared.close()
+
+
+@pytest.fixture
+def touch(link: BodyBoardLink) -> Iterator[CanTouchSensors]:
+    dev = CanTouchSensors(resource=link)
     dev.open()
     try:
         yield dev
@@ -80,8 +92,8 @@ def touch(channel: str, clock: SimulatedClock, emulator: BodyBoardEmulator) -> I
 
 
 @pytest.fixture
-def leds(channel: str, clock: SimulatedClock, emulator: BodyBoardEmulator) -> Iterator[CanLeds]:
-    dev = CanLeds(CanLedParams(interface="virtual", channel=channel), clock=clock)
+def leds(link: BodyBoardLink) -> Iterator[CanLeds]:
+    dev = CanLeds(resource=link)
     dev.open()
     try:
         yield dev

@@ -8,33 +8,36 @@ from typing import Any
 
 import pytest
 
-from drivers.bodyboard.leds import CanLedParams, CanLeds
-from drivers.bodyboard.touch import CanTouchParams, CanTouchSensors
+from drivers.bodyboard.leds import CanLeds
+from drivers.bodyboard.link import BodyBoardLink
+from drivers.bodyboard.touch import CanTouchSensors
 from hal_fakes.emulators.bodyboard import BodyBoardEmulator
 from mini_hw.clock import SimulatedClock
 from tests.contract.kit import LedsContract, TouchContract
-from tests.drivers.can.conftest import settle
+from tests.drivers.can.conftest import board_link, settle
 
 
 class _OnEmulator:
     clock: SimulatedClock
     emu: BodyBoardEmulator
-    channel: str
+    link: BodyBoardLink
 
     @pytest.fixture(autouse=True)
     def _board(self) -> Iterator[None]:
-        self.channel = f"contract-{uuid.uuid4().hex[:8]}"
+        channel = f"contract-{uuid.uuid4().hex[:8]}"
         self.clock = SimulatedClock()
-        self.emu = BodyBoardEmulator(self.channel, clock=self.clock).start()
+        self.emu = BodyBoardEmulator(channel, clock=self.clock).start()
+        self.link = board_link(channel, self.clock)
         try:
-            yield
+            with self.link:  # the board is opened by its owner, before the device under test
+                yield
         finally:
             self.emu.stop()
 
 
 class TestCanTouchContract(_OnEmulator, TouchContract):
     def make_device(self) -> CanTouchSensors:
-        return CanTouchSensors(CanTouchParams(interface="virtual", channel=self.channel), clock=self.clock)
+        return CanTouchSensors(resource=self.link)
 
     def press(self, device: Any, pad: str) -> None:
         self.emu.touch(device.pads.index(pad))
@@ -49,4 +52,4 @@ class TestCanTouchContract(_OnEmulator, TouchContract):
 
 class TestCanLedsContract(_OnEmulator, LedsContract):
     def make_device(self) -> CanLeds:
-        return CanLeds(CanLedParams(interface="virtual", channel=self.channel), clock=self.clock)
+        return CanLeds(resource=self.link)

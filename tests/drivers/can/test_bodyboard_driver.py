@@ -6,14 +6,16 @@ import can
 import pytest
 
 from drivers.bodyboard import protocol as p
-from drivers.bodyboard.leds import CanLedParams, CanLeds
-from drivers.bodyboard.link import open_links
+from drivers.bodyboard.leds import CanLeds
+from drivers.bodyboard.link import BodyBoardLink
+from drivers.bodyboard.params import BodyBoardParams
 from drivers.bodyboard.touch import CanTouchParams, CanTouchSensors
 from hal_fakes.emulators.bodyboard import BodyBoardEmulator
 from mini_hw.clock import SimulatedClock
 from mini_hw.config import parse_config
 from mini_hw.devices.leds import RGB
 from mini_hw.errors import (
+    ConfigError,
     DeviceDisconnectedError,
     DeviceInitError,
     DeviceOperationError,
@@ -21,7 +23,7 @@ from mini_hw.errors import (
     InvalidCommandError,
 )
 from mini_hw.robot import Robot
-from tests.drivers.can.conftest import settle, wait_until
+from tests.drivers.can.conftest import board_link, settle, wait_until
 
 # -- LEDs ------------------------------------------------------------------------------------
 
@@ -79,7 +81,7 @@ def test_rejected_command_raises(leds: CanLeds, emulator: BodyBoardEmulator) -> 
 def test_fire_and_forget_when_ack_timeout_is_zero(
     channel: str, clock: SimulatedClock, emulator: BodyBoardEmulator
 ) -> None:
-    with CanLeds(CanLedParams(interface="virtual", channel=channel, ack_timeout_s=0.0), clock=clock) as dev:
+    with board_link(channel, clock, ack_timeout_s=0.0) as link, CanLeds(resource=link) as dev:
         emulator.ack_enabled = False
         dev.set_mouth(4)
         wait_until(lambda: emulator.leds.mouth_level == 4, what="the board to apply the command")
@@ -122,10 +124,10 @@ def test_a_glitch_on_the_pad_gives_no_event(
 
 
 def test_pads_touched_at_open_are_the_initial_state_not_events(
-    channel: str, clock: SimulatedClock, emulator: BodyBoardEmulator
+    link: BodyBoardLink, emulator: BodyBoardEmulator
 ) -> None:
     emulator.set_pads(0b0100)
-    with CanTouchSensors(CanTouchParams(interface="virtual", channel=channel), clock=clock) as dev:
+    with CanTouchSensors(resource=link) as dev:
         assert dev.state()["left_arm"] is True
         assert dev.poll_events() == []
 
@@ -264,62 +266,113 @@ def test_a_dead_bus_reaches_the_caller(touch: CanTouchSensors, leds: CanLeds) ->
 
 
 def test_open_without_a_board_says_so(channel: str) -> None:
-    dev = CanTouchSensors(CanTouchParams(interface="virtual", channel=channel, open_timeout_s=0.2))
+    link = BodyBoardLink(BodyBoardParams(interface="virtual", channel=channel, open_timeout_s=0.2), name="body")
     with pytest.raises(DeviceInitError, match="no heartbeat from the body board on virtual:") as info:
-        dev.open()
-    assert "touch" in str(info.value) and not dev.is_open
-    assert open_links() == []
+        link.open()
+    assert "body" in str(info.value) and not link.is_open
 
 
 def test_unknown_interface_is_an_init_error(channel: str) -> None:
-    dev = CanLeds(CanLedParams(interface="no-such-interface", channel=channel))
+    link = BodyBoardLink(BodyBoardParams(interface="no-such-interface", channel=channel))
     with pytest.raises(DeviceInitError, match="cannot open CAN interface 'no-such-interface'"):
+        link.open()
+
+
+def test_a_device_on_a_closed_link_says_what_to_open(channel: str, clock: SimulatedClock) -> None:
+    dev = CanTouchSensors(resource=board_link(channel, clock))
+    with pytest.raises(DeviceInitError, match="link 'bodyboard' on virtual:.* is not open: open it before"):
         dev.open()
+    assert not dev.is_open
 
 
-def test_both_devices_share_one_link_reference_counted(
-    touch: CanTouchSensors, leds: CanLeds, emulator: BodyBoardEmulator
+def test_both_devices_share_one_link_that_outlives_them(
+    link: BodyBoardLink, touch: CanTouchSensors, leds: CanLeds, emulator: BodyBoardEmulator
 ) -> None:
-    assert touch.link is leds.link and len(open_links()) == 1
+    assert touch.link is leds.link is link and link.attached == ("touch", "leds")
     touch.close()
+    assert link.attached == ("leds",) and link.is_open
     leds.set_heart(RGB(9, 9, 9))
     assert emulator.leds.heart == RGB(9, 9, 9)
     leds.close()
-    assert open_links() == []
+    assert link.is_open, "the link belongs to its owner, not to its last device"
     leds.open()
     leds.set_heart(RGB(1, 1, 1))
     assert emulator.leds.heart == RGB(1, 1, 1)
 
 
-def test_conflicting_settings_on_one_channel_are_refused(leds: CanLeds, channel: str, clock: SimulatedClock) -> None:
-    other = CanTouchSensors(CanTouchParams(interface="virtual", channel=channel, heartbeat_timeout_s=2.0), clock=clock)
-    with pytest.raises(DeviceInitError, match="already open with other settings"):
-        other.open()
-    stranger = CanTouchSensors(CanTouchParams(interface="virtual", channel=channel), clock=SimulatedClock())
-    with pytest.raises(DeviceInitError, match="share one clock"):
+def test_devices_sharing_a_board_share_its_clock(link: BodyBoardLink) -> None:
+    stranger = CanTouchSensors(resource=link, clock=SimulatedClock())
+    with pytest.raises(DeviceInitError, match="share its clock"):
         stranger.open()
+    assert link.attached == ()
 
 
-def test_robot_from_config_uses_the_bodyboard_drivers(
+def _body_config(channel: str) -> dict[str, object]:
+    return {
+        "resources": {"body": {"type": "bodyboard", "interface": "virtual", "channel": channel}},
+        "touch": {"driver": "bodyboard", "resource": "body", "pads": ["head", "belly"], "debounce_s": 0.02},
+        "leds": {"driver": "bodyboard", "resource": "body"},
+    }
+
+
+def test_robot_from_config_opens_the_board_before_its_devices_and_closes_it_after(
     channel: str, clock: SimulatedClock, emulator: BodyBoardEmulator
 ) -> None:
-    cfg = parse_config(
-        {
-            "touch": {
-                "driver": "bodyboard",
-                "interface": "virtual",
-                "channel": channel,
-                "pads": ["head", "belly"],
-                "debounce_s": 0.02,
-            },
-            "leds": {"driver": "bodyboard", "interface": "virtual", "channel": channel},
-        }
-    )
-    robot = Robot.from_config(cfg, clock=clock)
+    robot = Robot.from_config(parse_config(_body_config(channel)), clock=clock)
     assert isinstance(robot.touch, CanTouchSensors) and isinstance(robot.leds, CanLeds)
+    board = robot.resources["body"]
+    assert isinstance(board, BodyBoardLink) and robot.touch.resource is board is robot.leds.resource
     with robot:
+        assert board.attached == ("touch", "leds")
         robot.leds.set_cheeks(RGB(200, 0, 0))
         assert emulator.leds.left_cheek == RGB(200, 0, 0) == emulator.leds.right_cheek
         assert robot.touch.pads == ("head", "belly")
         assert robot.health()["touch"].ok
-    assert open_links() == []
+    assert not board.is_open and board.attached == ()
+
+
+def test_an_unused_resource_is_not_built(channel: str) -> None:
+    cfg = _body_config(channel)
+    del cfg["touch"], cfg["leds"]
+    robot = Robot.from_config(parse_config(cfg), clock=SimulatedClock())
+    assert robot.resources == {}
+    with robot:  # no board on the bus, and nothing needs one
+        pass
+
+
+def test_a_failing_board_fails_the_robot_open_naming_it(channel: str) -> None:
+    cfg = _body_config(channel)
+    cfg["resources"]["body"]["open_timeout_s"] = 0.1  # type: ignore[index]
+    robot = Robot.from_config(parse_config(cfg, source="robot.toml"), clock=SimulatedClock())
+    with pytest.raises(DeviceInitError, match="body: no heartbeat from the body board"):
+        robot.open()
+    assert not robot.is_open and not robot.touch.is_open
+
+
+@pytest.mark.parametrize(
+    ("tables", "message"),
+    [
+        (  # a config written before resources existed: one line saying what to write instead
+            {"touch": {"driver": "bodyboard", "interface": "socketcan", "channel": "can0"}},
+            "robot.toml [touch] key 'resource': driver 'bodyboard' shares its BodyBoardLink with other devices: "
+            "declare [resources.bodyboard] with type = 'bodyboard' and write resource = 'bodyboard' here",
+        ),
+        (
+            {"resources": {"b": {"type": "bodyboard"}}, "leds": {"driver": "bodyboard"}},
+            "[leds] key 'resource': driver 'bodyboard' shares its BodyBoardLink with other devices: write "
+            "resource = 'b' here",
+        ),
+        ({"leds": {"driver": "bodyboard", "resource": "nope"}}, "[leds] key 'resource': no [resources.nope] table"),
+        ({"leds": {"driver": "fake", "resource": "b"}}, "driver 'fake' uses no shared resource"),
+        ({"resources": {"b": {"channel": "can0"}}}, "[resources.b] key 'type': missing key"),
+        ({"resources": {"b": {"type": "warp"}}}, "[resources.b] key 'type': unknown resource type 'warp'"),
+        ({"resources": {"b": {"type": "bodyboard", "bitrate": -1}}}, "[resources.b] key 'BodyBoardParams': bitrate"),
+        ({"resources": {"b": {"type": "bodyboard", "chanel": "x"}}}, "[resources.b] key 'chanel'"),
+        ({"resources": {"b": 3}}, "[resources] key 'b': must be a table"),
+        ({"leds": {"driver": "bodyboard", "resource": 7}}, "[leds] key 'resource': must be a string"),
+    ],
+)
+def test_resource_config_mistakes_are_one_line_config_errors(tables: dict[str, object], message: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        parse_config(tables, source="robot.toml")
+    assert message in str(info.value) and "\n" not in str(info.value)

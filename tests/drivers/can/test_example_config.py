@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import tomllib
 from pathlib import Path
+from typing import Any
 
+from drivers.bodyboard.leds import CanLeds
+from drivers.bodyboard.touch import CanTouchSensors
 from hal_fakes.emulators.bodyboard import BodyBoardEmulator
 from mini_hw.clock import SimulatedClock
 from mini_hw.config import parse_config
 from mini_hw.devices import RGB
+from mini_hw.resources import build_device, build_resources
 
 CONFIG = Path(__file__).resolve().parents[3] / "configs" / "mini.toml"
 
@@ -17,11 +21,15 @@ def test_touch_and_leds_of_the_example_config_share_one_board(
     channel: str, clock: SimulatedClock, emulator: BodyBoardEmulator
 ) -> None:
     data = tomllib.loads(CONFIG.read_text(encoding="utf-8"))
-    body = {kind: {**data[kind], "interface": "virtual", "channel": channel} for kind in ("touch", "leds")}
+    body: dict[str, Any] = {kind: data[kind] for kind in ("touch", "leds")}
+    (name,) = {data[kind]["resource"] for kind in ("touch", "leds")}
+    body["resources"] = {name: {**data["resources"][name], "interface": "virtual", "channel": channel}}
     cfg = parse_config(body, source=str(CONFIG))
-    touch = cfg.devices["touch"].driver_class(cfg.devices["touch"].params, clock=clock, name="touch")
-    leds = cfg.devices["leds"].driver_class(cfg.devices["leds"].params, clock=clock, name="leds")
-    with touch, leds:
+    resources = build_resources(cfg, clock)
+    touch = build_device(cfg.devices["touch"], clock, resources)
+    leds = build_device(cfg.devices["leds"], clock, resources)
+    assert isinstance(touch, CanTouchSensors) and isinstance(leds, CanLeds)
+    with resources[name], touch, leds:
         assert touch.pads == ("head", "belly", "left_arm", "right_arm")
         assert touch.health().ok and leds.health().ok
         leds.set_heart(RGB(255, 0, 40), 60)

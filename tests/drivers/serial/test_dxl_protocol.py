@@ -151,9 +151,12 @@ def test_truncated_and_corrupted_packets_do_not_hide_the_next(packet: Packet, da
     corrupted[flip] ^= 1 << bit
     good = Packet(9, Instruction.STATUS, b"\x00\x11\x22")
     parser = p2.PacketParser()
-    found = parser.feed(wire[:cut] + bytes(corrupted) + _wire(good))
+    stream = wire[:cut] + bytes(corrupted)
+    found = parser.feed(stream + _wire(good))
     assert found[-1] == good
-    assert packet not in found[:-1] or bytes(corrupted) == wire
+    # The packet may only come out where the stream really holds it: the corrupted copy was not
+    # corrupted after all, or the cut one is completed by the next bytes (its CRC byte is 0xFF).
+    assert packet not in found[:-1] or bytes(corrupted) == wire or stream[: len(wire)] == wire
 
 
 def test_wrong_lengths_and_bad_crc_are_counted_and_skipped() -> None:

@@ -1,0 +1,36 @@
+"""How to reach the body board: the parameters of its ``[resources.<name>]`` table."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class BodyBoardParams:
+    """The CAN bus of the body board, shared by its touch and LED drivers."""
+
+    interface: str = "socketcan"
+    """Any python-can interface name (``socketcan``, ``pcan``, ``slcan``, ``virtual``...)."""
+    channel: str = "can0"
+    bitrate: int | None = None
+    """Bit rate for interfaces that set it (``None``: leave it as configured, e.g. by ``ip link``)."""
+    heartbeat_timeout_s: float = 0.5
+    """The board is unhealthy after this long without a heartbeat."""
+    ack_timeout_s: float = 0.05
+    """How long an LED command waits for the board's acknowledgement (0: do not wait)."""
+    open_timeout_s: float = 1.0
+    """How long opening waits for the board's first heartbeat (and the touch pads for their first status)."""
+
+    def __post_init__(self) -> None:
+        if not self.interface:
+            raise ValueError("interface must be a python-can interface name")
+        if not self.channel:
+            raise ValueError("channel must not be empty")
+        if self.bitrate is not None and self.bitrate <= 0:
+            raise ValueError(f"bitrate must be > 0, got {self.bitrate}")
+        if not self.heartbeat_timeout_s > 0:
+            raise ValueError(f"heartbeat_timeout_s must be > 0, got {self.heartbeat_timeout_s}")
+        if not self.ack_timeout_s >= 0:
+            raise ValueError(f"ack_timeout_s must be >= 0, got {self.ack_timeout_s}")
+        if not self.open_timeout_s > 0:
+            raise ValueError(f"open_timeout_s must be > 0, got {self.open_timeout_s}")
