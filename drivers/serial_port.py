@@ -9,6 +9,7 @@ failures are :class:`DeviceInitError`; a port that fails while in use is closed 
 from __future__ import annotations
 
 import contextlib
+import threading
 
 import serial
 
@@ -72,3 +73,25 @@ class SerialPort:
         """Close the port after ``exc`` and return the error to raise."""
         self.close()
         return DeviceDisconnectedError(self.device, f"{self._prefix}serial port {self.url!r} failed: {exc}")
+
+
+class SerialOwner:
+    """What an object that owns one :class:`SerialPort` (``_serial``) under a lock (``_lock``,
+    the lock its transactions hold) shares: closing, the open flag, failing."""
+
+    _serial: SerialPort
+    _lock: threading.RLock
+
+    def close(self) -> None:
+        """Close the port (never raises: a pulled cable must still close cleanly)."""
+        with self._lock:
+            self._serial.close()
+
+    @property
+    def is_open(self) -> bool:
+        return self._serial.is_open
+
+    def _port_failed(self, exc: BaseException) -> DeviceDisconnectedError:
+        """Close the port after ``exc`` and return the error to raise."""
+        with self._lock:
+            return self._serial.failed(exc)

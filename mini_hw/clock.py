@@ -26,18 +26,16 @@ class Clock(Protocol):
 
 
 class MonotonicClock:
-    """The real clock: ``time.monotonic`` and an interruptible wait."""
-
-    def __init__(self) -> None:
-        self._wakeup = threading.Event()
+    """The real clock: ``time.monotonic`` and a real wait."""
 
     def now(self) -> float:
         return time.monotonic()
 
     def sleep(self, seconds: float) -> None:
         if seconds > 0:
-            # Event.wait rather than time.sleep: same effect, and it keeps every wait in one place.
-            self._wakeup.wait(seconds)
+            # Event.wait rather than time.sleep: same effect, and the only wall-clock wait of the
+            # HAL stays here (nothing else may call time.sleep).
+            threading.Event().wait(seconds)
 
     def __repr__(self) -> str:
         return "MonotonicClock()"
@@ -84,7 +82,3 @@ def deadline(clock: Clock, timeout: float | None) -> float | None:
     """The clock time at which ``timeout`` expires, or ``None`` for "wait forever"."""
     return None if timeout is None else clock.now() + max(0.0, timeout)
 
-
-def remaining(clock: Clock, until: float | None) -> float | None:
-    """Seconds left before ``until`` (never negative), or ``None`` for no deadline."""
-    return None if until is None else max(0.0, until - clock.now())

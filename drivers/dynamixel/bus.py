@@ -23,8 +23,8 @@ from serial.serialutil import Timeout
 from drivers.dynamixel.codec import Codec
 from drivers.dynamixel.errors import DynamixelProtocolError, DynamixelStatusError, DynamixelTimeoutError
 from drivers.dynamixel.protocol2 import Instruction, PacketError, Status
-from drivers.serial_port import SerialPort
-from mini_hw.errors import DeviceDisconnectedError, DeviceTimeoutError, HalError
+from drivers.serial_port import SerialOwner, SerialPort
+from mini_hw.errors import DeviceTimeoutError, HalError
 
 BITS_PER_BYTE = 10
 """8N1 framing: start bit + 8 data bits + stop bit."""
@@ -42,7 +42,7 @@ class BusStats:
     status_errors: int = 0
 
 
-class DynamixelBus:
+class DynamixelBus(SerialOwner):
     """Packets over a pyserial port for one set of servos sharing a wire."""
 
     def __init__(
@@ -80,19 +80,6 @@ class DynamixelBus:
             self._parser = self.codec.parser()
             self.stats = BusStats()
 
-    def close(self) -> None:
-        """Close the port (never raises: a pulled cable must still close cleanly)."""
-        with self._lock:
-            self._serial.close()
-
-    @property
-    def is_open(self) -> bool:
-        return self._serial.is_open
-
-    def _disconnected(self, exc: BaseException) -> DeviceDisconnectedError:
-        with self._lock:
-            return self._serial.failed(exc)
-
     def _require_port(self) -> serial.SerialBase:
         return self._serial.require()
 
@@ -110,7 +97,7 @@ class DynamixelBus:
             except serial.SerialTimeoutException as exc:
                 raise DeviceTimeoutError(self.device, f"writing to {self.url!r} timed out") from exc
             except (serial.SerialException, OSError) as exc:
-                raise self._disconnected(exc) from exc
+                raise self._port_failed(exc) from exc
             self.stats.tx_bytes += len(packet)
 
     def _collect(self, want: set[int], data_size: int, timeout: float) -> dict[int, Status]:
@@ -146,9 +133,9 @@ class DynamixelBus:
                 if deadline.expired():
                     break
         except serial.SerialException as exc:
-            raise self._disconnected(exc) from exc
+            raise self._port_failed(exc) from exc
         except OSError as exc:
-            raise self._disconnected(exc) from exc
+            raise self._port_failed(exc) from exc
         return got
 
     def transact(
@@ -183,7 +170,7 @@ class DynamixelBus:
                     if port.in_waiting:
                         port.reset_input_buffer()
                 except (serial.SerialException, OSError) as exc:
-                    raise self._disconnected(exc) from exc
+                    raise self._port_failed(exc) from exc
                 self._parser.reset()
                 self.send(out)
                 got = self._collect(set(pending), data_size, timeout)
@@ -228,15 +215,13 @@ class DynamixelBus:
     def ping(self, dxl_id: int) -> Status:
         """PING one servo; in Protocol 2.0 the status data is model number (2 bytes) + firmware."""
         packet = self.codec.encode_instruction(dxl_id, Instruction.PING)
-        size = 3 if self.codec.version == 2 else 0
-        return self.transact(packet, [dxl_id], size, instruction="PING")[dxl_id]
+        return self.transact(packet, [dxl_id], self.codec.ping_data_size, instruction="PING")[dxl_id]
 
     def model_number(self, dxl_id: int) -> int:
         """The servo's model number (from PING in 2.0, from address 0 in 1.0)."""
-        if self.codec.version == 2:
-            data = self.ping(dxl_id).data
-            return data[0] | (data[1] << 8)
-        self.ping(dxl_id)
+        model = self.codec.model_from_ping(self.ping(dxl_id).data)
+        if model is not None:
+            return model
         data = self.read(dxl_id, 0, 2)
         return data[0] | (data[1] << 8)
 
@@ -244,16 +229,18 @@ class DynamixelBus:
         """Which servos answer: id -> model number. Protocol 2.0 uses one broadcast PING."""
         candidates = list(range(self.codec.max_id + 1)) if ids is None else list(ids)
         found: dict[int, int] = {}
-        if self.codec.version == 2:
+        if self.codec.broadcast_ping:
+            size = self.codec.ping_data_size
             with self._lock:
                 self._require_port().reset_input_buffer()
                 self._parser.reset()
                 self.send(self.codec.encode_instruction(self.codec.broadcast_id, Instruction.PING))
-                wire = self.wire_time(len(candidates) * self.codec.status_size(3))
-                got = self._collect(set(candidates), 3, self.timeout_s * 3 + wire)
+                wire = self.wire_time(len(candidates) * self.codec.status_size(size))
+                got = self._collect(set(candidates), size, self.timeout_s * 3 + wire)
             for dxl_id, status in got.items():
-                if len(status.data) >= 2:
-                    found[dxl_id] = status.data[0] | (status.data[1] << 8)
+                model = self.codec.model_from_ping(status.data)
+                if model is not None:
+                    found[dxl_id] = model
             return dict(sorted(found.items()))
         saved = self.retries
         self.retries = 0

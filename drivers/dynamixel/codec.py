@@ -37,6 +37,16 @@ class Codec(abc.ABC):
     supports_sync_read: bool
     status_overhead: int
     """Bytes of a status packet around its data (without stuffing)."""
+    status_id_offset: int
+    """Where the id is in an encoded packet (after the header)."""
+    ping_data_size: int
+    """Bytes of data in a PING's status packet (2.0: model number and firmware; 1.0: none)."""
+    broadcast_ping: bool
+    """Whether every servo answers a broadcast PING (2.0), so one packet scans the bus."""
+    supports_reboot: bool
+    """Whether the REBOOT instruction exists (2.0)."""
+    eeprom_locked_by_torque: bool
+    """Whether a servo refuses EEPROM writes while its torque is on (2.0 servos do)."""
 
     @abc.abstractmethod
     def encode_instruction(self, dxl_id: int, instruction: int, params: bytes = b"") -> bytes: ...
@@ -79,6 +89,21 @@ class Codec(abc.ABC):
         """A status error worth one more attempt (the servo saw line noise)."""
         return False
 
+    def alert_text(self, error: int) -> str | None:
+        """The hardware alert the error byte describes by itself, or None when the servo must be
+        asked (2.0 only flags it; the reason is in its Hardware Error Status item)."""
+        return None
+
+    def model_from_ping(self, data: bytes) -> int | None:
+        """The model number carried by a PING's status data, or None when it must be read."""
+        if len(data) < 2:
+            return None
+        return data[0] | (data[1] << 8)
+
+    def identify_scan_ids(self, configured: Iterable[int]) -> Iterable[int] | None:
+        """Which ids to scan when configured servos are missing (None: the whole bus at once)."""
+        return None if self.broadcast_ping else range(min(self.max_id, max(configured, default=0) + 8) + 1)
+
     # -- parameter layouts ----------------------------------------------------------------------
     def read_params(self, address: int, size: int) -> bytes:
         return self.address(address) + self.address(size)
@@ -108,6 +133,11 @@ class Protocol2(Codec):
     max_id = p2.MAX_ID
     supports_sync_read = True
     status_overhead = p2.STATUS_MIN_SIZE
+    status_id_offset = 4
+    ping_data_size = 3
+    broadcast_ping = True
+    supports_reboot = True
+    eeprom_locked_by_torque = True
 
     def encode_instruction(self, dxl_id: int, instruction: int, params: bytes = b"") -> bytes:
         return p2.encode_instruction(dxl_id, instruction, params)
@@ -165,6 +195,11 @@ class Protocol1(Codec):
     max_id = p1.MAX_ID
     supports_sync_read = False
     status_overhead = 6
+    status_id_offset = 2
+    ping_data_size = 0
+    broadcast_ping = False
+    supports_reboot = False
+    eeprom_locked_by_torque = False
 
     def encode_instruction(self, dxl_id: int, instruction: int, params: bytes = b"") -> bytes:
         return p1.encode(dxl_id, instruction, params)
@@ -210,6 +245,9 @@ class Protocol1(Codec):
 
     def retryable(self, error: int) -> bool:
         return bool(error & p1.ErrorBit.CHECKSUM)
+
+    def alert_text(self, error: int) -> str | None:
+        return f"hardware alert: {p1.error_text(error)}"
 
 
 CODECS: dict[int, Codec] = {1: Protocol1(), 2: Protocol2()}

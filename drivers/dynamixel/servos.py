@@ -30,6 +30,7 @@ from drivers.dynamixel.errors import (
     DynamixelStatusError,
     DynamixelTimeoutError,
 )
+from drivers.link_faults import LinkFaults
 from mini_hw.clock import Clock
 from mini_hw.device import DeviceHealth
 from mini_hw.devices.servos import JointCommand, ServoParams, Servos
@@ -138,11 +139,12 @@ class DynamixelServos(Servos):
         self._ids: dict[str, int] = dict(self.params.ids)
         self._joint_of: dict[int, str] = {v: k for k, v in self._ids.items()}
         self._bus: DynamixelBus | None = None
-        self._problem: str | None = None
+        self._link = LinkFaults(
+            self.name, self.clock, self._report_fault, reconnect_interval_s=self.params.reconnect_interval_s
+        )
         self._alerts: dict[int, int] = {}
         self._last_speed: dict[str, int] = {}
         self._torque: dict[str, bool] = {}
-        self._last_reconnect = float("-inf")
         self.models: dict[str, int] = {}
         """Model number of each joint's servo, read at open."""
 
@@ -206,7 +208,7 @@ class DynamixelServos(Servos):
             raise DeviceInitError(
                 self.name, f"servos on {self.params.port!r} did not initialise: {exc.message}"
             ) from exc
-        self._problem = None
+        self._link.problem = None
         self._alerts = {}
 
     def _identify(self) -> None:
@@ -222,11 +224,8 @@ class DynamixelServos(Servos):
         if missing:
             # Protocol 2.0 scans the whole bus with one broadcast PING; 1.0 must PING one id at a
             # time, so it only looks a little beyond the configured ids.
-            candidates = (
-                None if self.codec.version == 2 else range(min(self.codec.max_id, max(self._ids.values()) + 8) + 1)
-            )
             try:
-                found = bus.scan(candidates)
+                found = bus.scan(self.codec.identify_scan_ids(self._ids.values()))
             except HalError:
                 found = {}
             seen = ", ".join(f"{i} (model {m})" for i, m in found.items()) or "none"
@@ -283,25 +282,18 @@ class DynamixelServos(Servos):
         if dxl_id in self._alerts:
             return
         self._alerts[dxl_id] = error
-        detail = "hardware alert"
-        if self.codec.version == 1:
-            from drivers.dynamixel.protocol1 import error_text
-
-            detail = f"hardware alert: {error_text(error)}"
+        detail = self.codec.alert_text(error) or "hardware alert"
         err = DynamixelHardwareError(self.name, f"{self.describe_id(dxl_id)}: {detail}", dxl_id, error)
         self._fault(err, new_problem=True)
 
     def _fault(self, err: HalError, *, new_problem: bool = False) -> None:
-        """One fault event when the bus goes from working to failing (not one per failed call);
-        ``new_problem`` reports even if it was already failing (a new hardware alert)."""
-        if self._problem is None or new_problem:
-            self._report_fault(err)
-        self._problem = err.message
+        """One fault event when the bus starts failing; ``new_problem`` (a new hardware alert)
+        reports even if it was already failing."""
+        self._link.fault(err, again=new_problem)
 
     def _recovered(self) -> None:
-        if self._problem is not None and not self._alerts:
-            self._problem = None
-            self._report_fault(None, recovered=True)
+        if not self._alerts:
+            self._link.recovered()
 
     def _call(self, fn: Any, *args: Any) -> Any:
         """Run one bus operation: reconnect if needed, turn failures into faults, note recoveries."""
@@ -319,23 +311,18 @@ class DynamixelServos(Servos):
     def _drop_bus(self) -> None:
         if self._bus is not None:
             self._bus.close()
-        self._last_reconnect = self.clock.now()
+        self._link.note_attempt()
 
     def _ensure_connected(self) -> None:
         if self._bus is not None and self._bus.is_open:
             return
-        now = self.clock.now()
-        wait = self.params.reconnect_interval_s - (now - self._last_reconnect)
-        if wait > 0:
-            raise DeviceDisconnectedError(
-                self.name, f"bus {self.params.port!r} is disconnected (next reconnection attempt in {wait:.2f} s)"
-            )
+        self._link.require_attempt_due(f"bus {self.params.port!r} is disconnected")
         self.reconnect()
 
     def reconnect(self) -> None:
         """Reopen the port now, check every servo answers and restore the torque state."""
         self._require_open()
-        self._last_reconnect = self.clock.now()
+        self._link.note_attempt()
         if self._bus is not None:
             self._bus.close()
         bus = self._make_bus()
@@ -392,10 +379,9 @@ class DynamixelServos(Servos):
         return DeviceHealth(True, f"{len(self._ids)} servos answer on {self.params.port} ({', '.join(models)})")
 
     def _hardware_text(self, dxl_id: int, error: int) -> str:
-        if self.codec.version == 1:
-            from drivers.dynamixel.protocol1 import error_text
-
-            return f"hardware alert: {error_text(error)}"
+        text = self.codec.alert_text(error)
+        if text is not None:
+            return text
         name = self.table.hardware_error_item
         if name is None:
             return "hardware alert"
@@ -514,7 +500,7 @@ class DynamixelServos(Servos):
         self._require_open()
         if joint not in self._ids:
             raise InvalidCommandError(self.name, f"unknown joint {joint!r}")
-        if self.codec.version != 2:
+        if not self.codec.supports_reboot:
             raise InvalidCommandError(self.name, "REBOOT needs Protocol 2.0")
         self._call(self.bus.reboot, self._ids[joint])
         self._alerts.pop(self._ids[joint], None)

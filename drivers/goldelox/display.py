@@ -13,9 +13,9 @@ import threading
 import serial
 
 from drivers.goldelox.commands import ACK, NAK, CommandSet, rgb565
-from drivers.serial_port import SerialPort
+from drivers.serial_port import SerialOwner, SerialPort
 from mini_hw.devices.leds import RGB
-from mini_hw.errors import DeviceDisconnectedError, DeviceOperationError, DeviceTimeoutError
+from mini_hw.errors import DeviceOperationError, DeviceTimeoutError
 
 SETBAUD_ACK_DELAY_S = 0.1
 """The display answers ``setbaudWait`` at the new rate about 100 ms after the command."""
@@ -29,7 +29,7 @@ class DisplayNakError(DeviceOperationError):
         super().__init__(device, message)
 
 
-class GoldeloxDisplay:
+class GoldeloxDisplay(SerialOwner):
     """A display behind a pyserial URL, speaking ``commands`` (Goldelox by default)."""
 
     def __init__(
@@ -63,18 +63,6 @@ class GoldeloxDisplay:
             self._serial.baudrate = self.baudrate
             self._serial.open()
             self._bg = None
-
-    def close(self) -> None:
-        with self._lock:
-            self._serial.close()
-
-    @property
-    def is_open(self) -> bool:
-        return self._serial.is_open
-
-    def _fail(self, exc: BaseException) -> DeviceDisconnectedError:
-        with self._lock:
-            return self._serial.failed(exc)
 
     # -- one command -----------------------------------------------------------------------------
     def execute(self, name: str, *args: int) -> int | str | None:
@@ -123,7 +111,7 @@ class GoldeloxDisplay:
             except serial.SerialTimeoutException as exc:
                 raise DeviceTimeoutError(self.device, f"{self.label}: writing {name} timed out") from exc
             except (serial.SerialException, OSError) as exc:
-                raise self._fail(exc) from exc
+                raise self._port_failed(exc) from exc
 
     def _read_exact(self, port: serial.SerialBase, size: int, name: str) -> bytes:
         data = port.read(size)
@@ -197,4 +185,4 @@ class GoldeloxDisplay:
                     port.baudrate = baudrate
                     port.reset_input_buffer()
                 except (serial.SerialException, OSError) as exc:
-                    raise self._fail(exc) from exc
+                    raise self._port_failed(exc) from exc

@@ -18,6 +18,7 @@ from typing import Any
 
 from drivers.goldelox.commands import COMMAND_SETS, CommandSet
 from drivers.goldelox.display import GoldeloxDisplay
+from drivers.link_faults import LinkFaults
 from mini_hw.clock import Clock
 from mini_hw.device import DeviceHealth
 from mini_hw.devices.eyes import EYE_SIDES, Circle, Clear, Eyes, EyeSide, Line, Rectangle, Shape
@@ -73,8 +74,12 @@ class GoldeloxEyes(Eyes):
         super().__init__(params, clock=clock, name=name)
         self.command_set: CommandSet = COMMAND_SETS[self.params.commands]
         self._displays: dict[EyeSide, GoldeloxDisplay] = {}
-        self._problems: dict[EyeSide, str] = {}
-        self._last_attempt: dict[EyeSide, float] = {}
+        self._links: dict[EyeSide, LinkFaults] = {
+            eye: LinkFaults(
+                self.name, self.clock, self._report_fault, reconnect_interval_s=self.params.reconnect_interval_s
+            )
+            for eye in EYE_SIDES
+        }
         self.models: dict[EyeSide, str] = {}
 
     def display(self, eye: EyeSide) -> GoldeloxDisplay:
@@ -105,7 +110,8 @@ class GoldeloxEyes(Eyes):
             if isinstance(exc, DeviceInitError):
                 raise
             raise DeviceInitError(self.name, exc.message) from exc
-        self._problems = {}
+        for link in self._links.values():
+            link.problem = None
 
     def _connect(self, eye: EyeSide, display: GoldeloxDisplay) -> None:
         """Open the port, find the display (power-on rate, then ``run_baudrate``), set it up."""
@@ -142,32 +148,24 @@ class GoldeloxEyes(Eyes):
     # -- faults ----------------------------------------------------------------------------------
     def _fault(self, eye: EyeSide, err: HalError) -> None:
         """One fault event when an eye goes from working to failing (not one per failed call)."""
-        if eye not in self._problems:
-            self._report_fault(err)
-        self._problems[eye] = err.message
+        self._links[eye].fault(err)
 
     def _recovered(self, eye: EyeSide) -> None:
-        if self._problems.pop(eye, None) is not None:
-            self._report_fault(None, recovered=True)
+        self._links[eye].recovered()
 
     def _ready(self, eye: EyeSide) -> GoldeloxDisplay:
         """The eye's display, reconnecting it (rate-limited) if its port failed."""
         display = self._displays[eye]
         if display.is_open:
             return display
-        now = self.clock.now()
-        wait = self.params.reconnect_interval_s - (now - self._last_attempt.get(eye, float("-inf")))
-        if wait > 0:
-            raise DeviceDisconnectedError(
-                self.name, f"{eye} eye is disconnected (next reconnection attempt in {wait:.2f} s)"
-            )
+        self._links[eye].require_attempt_due(f"{eye} eye is disconnected")
         self.reconnect(eye)
         return self._displays[eye]
 
     def reconnect(self, eye: EyeSide) -> None:
         """Reopen one eye's port now and check its display answers."""
         self._require_open()
-        self._last_attempt[eye] = self.clock.now()
+        self._links[eye].note_attempt()
         self._displays[eye].close()
         display = self._new_display(eye)
         try:
@@ -189,7 +187,7 @@ class GoldeloxEyes(Eyes):
                 model = display.model()
             except HalError as exc:
                 if isinstance(exc, DeviceDisconnectedError):
-                    self._last_attempt.setdefault(eye, self.clock.now())
+                    self._links[eye].note_attempt(first_only=True)
                 self._fault(eye, exc)
                 problems.append(exc.message)
                 continue
@@ -214,7 +212,7 @@ class GoldeloxEyes(Eyes):
                     display.line(shape.x1, shape.y1, shape.x2, shape.y2, shape.color)
         except HalError as exc:
             if isinstance(exc, DeviceDisconnectedError):
-                self._last_attempt[eye] = self.clock.now()
+                self._links[eye].note_attempt()
             self._fault(eye, exc)
             raise
         self._recovered(eye)

@@ -244,7 +244,7 @@ class DynamixelEmulator(PtyEmulator):
             if packet.instruction in _COMMANDS:
                 self.commands_received += 1
             try:
-                replies.extend((r[4] if self.codec.version == 2 else r[2], r) for r in self._handle(packet))
+                replies.extend((r[self.codec.status_id_offset], r) for r in self._handle(packet))
             except PacketError:
                 servo = self.servos.get(packet.id)
                 if servo is not None and not servo.silent:
@@ -293,7 +293,7 @@ class DynamixelEmulator(PtyEmulator):
         broadcast = packet.id == codec.broadcast_id
         targets = self._targets(packet.id)
         if inst == Instruction.PING:
-            return [self._status(s, 0, self._ping_data(s) if codec.version == 2 else b"") for s in targets]
+            return [self._status(s, 0, self._ping_data(s)[: codec.ping_data_size]) for s in targets]
         if inst == Instruction.SYNC_WRITE or inst == Instruction.BULK_WRITE:
             if broadcast:
                 self._sync_write(packet.params, bulk=inst == Instruction.BULK_WRITE)
@@ -333,7 +333,7 @@ class DynamixelEmulator(PtyEmulator):
                 error = error or self._write(servo, address, data)
             servo.registered.clear()
             return error, b""
-        if inst == Instruction.REBOOT and codec.version == 2:
+        if inst == Instruction.REBOOT and codec.supports_reboot:
             self.set_hardware_error(servo.id, 0)
             servo.put("torque_enable", 0)
             servo.put("goal_position", int(round(servo.position)))
@@ -352,7 +352,7 @@ class DynamixelEmulator(PtyEmulator):
             if item.address < end and address < item.address + item.size:
                 if item.address < address or item.address + item.size > end:
                     return codec.error_byte("length")  # partial write of an item
-                if not item.writable or (item.eeprom and torque and codec.version == 2):
+                if not item.writable or (item.eeprom and torque and codec.eeprom_locked_by_torque):
                     return codec.error_byte("access")
                 touched.append(name)
         new = bytearray(servo.memory)
@@ -418,14 +418,19 @@ class DynamixelEmulator(PtyEmulator):
         size, ids = self.codec.parse_address(rest)
         replies = []
         for dxl_id in ids:
-            servo = self.servos.get(dxl_id)
-            if servo is None or servo.silent:
-                continue
-            if size == 0 or address + size > self.table.size:
-                replies.append(self._status(servo, self.codec.error_byte("access")))
-            else:
-                replies.append(self._status(servo, 0, bytes(servo.memory[address : address + size])))
+            reply = self._read_reply(dxl_id, address, size)
+            if reply is not None:
+                replies.append(reply)
         return replies
+
+    def _read_reply(self, dxl_id: int, address: int, size: int) -> bytes | None:
+        """One servo's status packet for a SYNC_READ or BULK_READ (None: it does not answer)."""
+        servo = self.servos.get(dxl_id)
+        if servo is None or servo.silent:
+            return None
+        if size == 0 or address + size > self.table.size:
+            return self._status(servo, self.codec.error_byte("access"))
+        return self._status(servo, 0, bytes(servo.memory[address : address + size]))
 
     def _bulk_read(self, params: bytes) -> list[bytes]:
         replies = []
@@ -433,13 +438,9 @@ class DynamixelEmulator(PtyEmulator):
             dxl_id = params[i]
             address = params[i + 1] | (params[i + 2] << 8)
             size = params[i + 3] | (params[i + 4] << 8)
-            servo = self.servos.get(dxl_id)
-            if servo is None or servo.silent:
-                continue
-            if size == 0 or address + size > self.table.size:
-                replies.append(self._status(servo, self.codec.error_byte("access")))
-            else:
-                replies.append(self._status(servo, 0, bytes(servo.memory[address : address + size])))
+            reply = self._read_reply(dxl_id, address, size)
+            if reply is not None:
+                replies.append(reply)
         return replies
 
 
