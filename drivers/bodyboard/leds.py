@@ -40,12 +40,12 @@ class CanLeds(LinkedDevice, Leds):
         """How many times the LED state was sent again after the board rebooted."""
 
     # -- listener callbacks ------------------------------------------------------------------
-    def on_board_restart(self, now: float) -> None:
+    def _restore(self, now: float) -> bool:
         """The board rebooted and shows nothing: send it the last state again (from the reader
         thread, so without waiting for acknowledgements)."""
         link = self._link
         if link is None:
-            return
+            return False
         state = self.state()
         proto = link.protocol
         try:
@@ -56,8 +56,9 @@ class CanLeds(LinkedDevice, Leds):
             link.send_nowait(lambda seq: proto.mouth(state.mouth_level, state.mouth_color, seq), self.name)
         except HalError as exc:
             self._faults.put(FaultEvent(self.name, now, exc))
-            return
+            return False
         self.restores += 1
+        return True
 
     # -- hooks -------------------------------------------------------------------------------
     def _set_heart(self, color: RGB, bpm: float) -> None:

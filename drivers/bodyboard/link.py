@@ -95,6 +95,7 @@ class BodyBoardLink(Resource):
         self._seq = 0
         self._last_heartbeat: float | None = None
         self._last_uptime: int | None = None
+        self._last_boot: int | None = None
         self._heartbeat_lost = False
         self._first_heartbeat = threading.Event()
         self._healthy = False
@@ -152,7 +153,7 @@ class BodyBoardLink(Resource):
         self.board_clock.reset()
         self._first_heartbeat.clear()
         self._last_heartbeat = None
-        self._last_uptime = None
+        self._last_uptime = self._last_boot = None
         self._heartbeat_lost = False
         self._healthy = False
         self._health_detail = "no heartbeat yet"
@@ -263,16 +264,20 @@ class BodyBoardLink(Resource):
     def _on_heartbeat(self, hb: Heartbeat, now: float) -> None:
         self.stats.heartbeats += 1
         self.last_heartbeat_counter = hb.counter
-        restarted = self._last_uptime is not None and hb.uptime_ms < self._last_uptime
-        self._last_uptime = hb.uptime_ms
-        self.board_clock.to_host(hb.uptime_ms, now)
+        # A reboot shows as a new boot count (firmware that counts boots), or as an uptime that went
+        # back (older firmware sends boot count 0: a reboot within one heartbeat period of the
+        # previous boot is then invisible, which is why the count exists).
+        restarted = (self._last_boot is not None and hb.boot_count != self._last_boot) or (
+            self._last_uptime is not None and hb.uptime_ms < self._last_uptime
+        )
+        self._last_uptime, self._last_boot = hb.uptime_ms, hb.boot_count
         if restarted:
-            self.board_clock.reset()
-            self.board_clock.to_host(hb.uptime_ms, now)
             # The board rebooted (brown-out, watchdog): it lost the LED state; the devices restore it.
+            self.board_clock.reset()
             self.stats.board_restarts += 1
             for listener in self._listeners:
                 listener.on_board_restart(now)
+        self.board_clock.to_host(hb.uptime_ms, now)
         self.firmware = hb.firmware
         self._last_heartbeat = now
         self._heartbeat_lost = False

@@ -8,7 +8,7 @@ from drivers.bodyboard.link import BodyBoardLink
 from drivers.bodyboard.stats import LinkStats
 from mini_hw.clock import Clock
 from mini_hw.device import Device, DeviceHealth
-from mini_hw.errors import DeviceClosedError, HalError
+from mini_hw.errors import DeviceClosedError, DeviceOperationError, HalError
 from mini_hw.events import FaultEvent
 
 
@@ -53,7 +53,17 @@ class LinkedDevice(Device):
         """Called on every reader step and public call (timers)."""
 
     def on_board_restart(self, now: float) -> None:
-        """The board rebooted."""
+        """The board rebooted (from the reader thread): one fault event, then, once this device's
+        state is back on the board (:meth:`_restore`), one recovery event."""
+        where = self._link.where if self._link is not None else "its bus"
+        self.on_fault(DeviceOperationError(self.name, f"the body board on {where} rebooted"), now, False)
+        if self._restore(now):
+            self.on_fault(None, now, True)
+
+    def _restore(self, now: float) -> bool:
+        """Put this device's state back on a rebooted board; False (with a fault queued) if that
+        failed. Nothing to do by default."""
+        return True
 
     def on_fault(self, error: HalError | None, t: float, recovered: bool) -> None:
         self._faults.put(FaultEvent(self.name, t, error, recovered))

@@ -39,6 +39,8 @@ MAX_PADS = 8
 """The status frame carries one bit per pad in an 8-bit mask."""
 
 BOARD_TIME_WRAP_MS = 2**32
+BOOT_COUNT_WRAP = 16
+"""The heartbeat's boot counter has 4 bits."""
 
 
 class AckStatus(enum.IntEnum):
@@ -93,6 +95,8 @@ class Heartbeat:
     state: int
     firmware: tuple[int, int]
     counter: int
+    boot_count: int = 0
+    """Boots modulo 16 (0 from firmware that does not count them)."""
 
 
 @dataclass(frozen=True)
@@ -183,12 +187,15 @@ class BodyBoardProtocol:
             {"PadMask": pad_mask, "Counter": counter % 256, "BoardTimeMs": board_time_ms % BOARD_TIME_WRAP_MS},
         )
 
-    def heartbeat(self, uptime_ms: int, state: int, firmware: tuple[int, int], counter: int) -> can.Message:
+    def heartbeat(
+        self, uptime_ms: int, state: int, firmware: tuple[int, int], counter: int, boot_count: int = 0
+    ) -> can.Message:
         return self._message(
             HEARTBEAT,
             {
                 "UptimeMs": uptime_ms % BOARD_TIME_WRAP_MS,
                 "BoardState": state,
+                "BootCount": boot_count % BOOT_COUNT_WRAP,
                 "FirmwareMajor": firmware[0],
                 "FirmwareMinor": firmware[1],
                 "Counter": counter % 256,
@@ -241,6 +248,7 @@ class BodyBoardProtocol:
                 int(v["BoardState"]),
                 (int(v["FirmwareMajor"]), int(v["FirmwareMinor"])),
                 int(v["Counter"]),
+                int(v["BootCount"]),
             )
         if frame_id == BOARD_ERROR:
             return BoardError(int(v["ErrorCode"]), int(v["ErrorDetail"]), int(v["ErrorCounter"]))

@@ -99,9 +99,6 @@ class CanTouchSensors(LinkedDevice, TouchSensors):
             for event in self._debouncer.tick(now - CONFIRM_GRACE_S):
                 self._events.put(event)
 
-    def on_board_restart(self, now: float) -> None:
-        """Nothing to restore: the board reports the pads' state itself."""
-
     # -- the interface -----------------------------------------------------------------------
     def _state(self) -> dict[str, bool]:
         link = self._require_link()

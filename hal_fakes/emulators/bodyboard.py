@@ -81,6 +81,10 @@ class BodyBoardEmulator:
         self.leds = LedState()
         self.commands: list[ReceivedCommand] = []
         self.board_state = BoardState.OK
+        self.boot_count = 0
+        """Boots since the emulator was made (the firmware keeps it in EEPROM); the heartbeat
+        carries it modulo 16. Set ``count_boots = False`` for firmware that sends 0."""
+        self.count_boots = True
         self.ack_enabled = True
         self.heartbeat_enabled = True
         self._pads = 0
@@ -164,7 +168,13 @@ class BodyBoardEmulator:
     def _send_heartbeat(self) -> None:
         self._hb_counter += 1
         self._send(
-            self.protocol.heartbeat(self.board_time_ms(), int(self.board_state), self.firmware, self._hb_counter)
+            self.protocol.heartbeat(
+                self.board_time_ms(),
+                int(self.board_state),
+                self.firmware,
+                self._hb_counter,
+                self.boot_count if self.count_boots else 0,
+            )
         )
 
     def _send_status(self) -> None:
@@ -267,9 +277,10 @@ class BodyBoardEmulator:
             return self._hb_counter % 256
 
     def restart(self) -> None:
-        """Reboot the board: its clock starts again from 0 and every LED is off (the host must
-        restore them); pads are untouched."""
+        """Reboot the board: its clock starts again from 0, its boot count goes up and every LED
+        is off (the host must restore them); pads are untouched."""
         with self._lock:
+            self.boot_count += 1
             self._t0 = self.clock.now()
             self.leds = LedState()
             self._send_heartbeat()

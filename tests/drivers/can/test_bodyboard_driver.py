@@ -233,6 +233,36 @@ def test_led_state_is_restored_after_the_board_reboots(
     leds.set_mouth(1)  # acknowledged commands still work after the restore
 
 
+def test_a_reboot_right_after_the_previous_boot_is_seen_by_its_boot_count(
+    leds: CanLeds, touch: CanTouchSensors, emulator: BodyBoardEmulator
+) -> None:
+    """The board reboots before its uptime passes the last heartbeat's: only the count tells."""
+    leds.set_heart(RGB(255, 0, 0), 70)
+    leds.poll_faults()
+    emulator.restart()  # the simulated clock did not move: uptime 0 again, as in the last heartbeat
+    wait_until(lambda: leds.restores == 1, what="the restore after the reboot")
+    settle(leds.link, emulator)
+    assert (emulator.leds.heart, emulator.leds.heart_bpm) == (RGB(255, 0, 0), 70.0), "the heart is lit again"
+    for device in (leds, touch):
+        faults = device.poll_faults()
+        assert [f.recovered for f in faults] == [False, True], "reported once, then recovered"
+        assert "rebooted" in str(faults[0].error) and device.name in str(faults[0].error)
+    assert leds.stats.board_restarts == 1 and leds.health().ok
+
+
+def test_firmware_without_a_boot_count_is_still_seen_rebooting_by_its_uptime(
+    leds: CanLeds, emulator: BodyBoardEmulator, clock: SimulatedClock
+) -> None:
+    emulator.count_boots = False
+    leds.set_mouth(7)
+    clock.advance(2.0)
+    settle(leds.link, emulator)
+    emulator.restart()
+    wait_until(lambda: leds.restores == 1, what="the restore after the reboot")
+    settle(leds.link, emulator)
+    assert emulator.leds.mouth_level == 7
+
+
 def test_touch_timestamps_follow_the_board_clock_after_a_reboot(
     touch: CanTouchSensors, emulator: BodyBoardEmulator, clock: SimulatedClock
 ) -> None:

@@ -69,10 +69,23 @@ def test_touch_status_round_trip(mask: int, counter: int, board_ms: int) -> None
 
 
 @settings(max_examples=40)
-@given(st.integers(0, 2**33), st.sampled_from(list(p.BoardState)), st.integers(0, 255), st.integers(0, 255))
-def test_heartbeat_round_trip(uptime: int, state: p.BoardState, major: int, minor: int) -> None:
-    decoded = PROTO.decode(PROTO.heartbeat(uptime, int(state), (major, minor), 3))
-    assert decoded == p.Heartbeat(uptime % 2**32, int(state), (major, minor), 3)
+@given(
+    st.integers(0, 2**33),
+    st.sampled_from(list(p.BoardState)),
+    st.integers(0, 255),
+    st.integers(0, 255),
+    st.integers(0, 100),
+)
+def test_heartbeat_round_trip(uptime: int, state: p.BoardState, major: int, minor: int, boots: int) -> None:
+    decoded = PROTO.decode(PROTO.heartbeat(uptime, int(state), (major, minor), 3, boots))
+    assert decoded == p.Heartbeat(uptime % 2**32, int(state), (major, minor), 3, boots % 16)
+
+
+def test_a_heartbeat_of_firmware_without_a_boot_count_decodes_with_boot_count_0() -> None:
+    """Older firmware sends the state in a whole byte; states 0-2 leave the boot count bits 0."""
+    data = bytes([0x10, 0x27, 0, 0, int(p.BoardState.DEGRADED), 1, 4, 9])
+    decoded = PROTO.decode(can.Message(arbitration_id=p.HEARTBEAT, data=data, is_extended_id=False))
+    assert decoded == p.Heartbeat(10_000, int(p.BoardState.DEGRADED), (1, 4), 9, 0)
 
 
 @settings(max_examples=200)
