@@ -21,7 +21,7 @@ from drivers.goldelox.display import GoldeloxDisplay
 from drivers.link_faults import LinkFaults
 from mini_hw.clock import Clock
 from mini_hw.device import DeviceHealth
-from mini_hw.devices.eyes import EYE_SIDES, Circle, Clear, Eyes, EyeSide, Line, Rectangle, Shape
+from mini_hw.devices.eyes import EYE_SIDES, Circle, Clear, Expression, Eyes, EyeSide, Line, Rectangle, Shape
 from mini_hw.errors import DeviceDisconnectedError, DeviceInitError, HalError, InvalidCommandError
 
 
@@ -196,6 +196,29 @@ class GoldeloxEyes(Eyes):
         if problems:
             return DeviceHealth(False, "; ".join(problems))
         return DeviceHealth(True, f"left: {self.models['left']}, right: {self.models['right']}")
+
+    # -- per-eye fault isolation -----------------------------------------------------------------
+    def show(self, expression: Expression | str, eye: EyeSide | None = None) -> None:
+        """Show an expression on one eye, or on both when ``eye`` is None.
+
+        Faults are per eye: with both eyes asked, each one is drawn even if the other fails (a
+        pulled cable on the left does not leave the right eye stale); the first failure is raised
+        afterwards, and each failed eye queued one fault event when it started failing.
+        """
+        if eye is not None:
+            super().show(expression, eye)
+            return
+        self._require_open()
+        failure: HalError | None = None
+        for side in EYE_SIDES:
+            try:
+                super().show(expression, side)
+            except InvalidCommandError:
+                raise  # a bad expression name is the caller's, not an eye's
+            except HalError as exc:
+                failure = failure or exc
+        if failure is not None:
+            raise failure
 
     # -- HAL hook --------------------------------------------------------------------------------
     def _draw(self, eye: EyeSide, shapes: list[Shape]) -> None:

@@ -206,6 +206,38 @@ def test_unplug_and_replug(eyes: GoldeloxEyes, eye_emulators: dict[str, Goldelox
     assert eyes.health().ok
 
 
+def test_an_unplugged_eye_does_not_keep_the_other_from_being_drawn(
+    eyes: GoldeloxEyes, eye_emulators: dict[str, GoldeloxEmulator]
+) -> None:
+    left, right = eye_emulators["left"], eye_emulators["right"]
+    eyes.show("open")
+    left.unplug()
+    for expression in (Expression.HAPPY, Expression.SAD):
+        with pytest.raises(DeviceDisconnectedError, match="left eye"):
+            eyes.show(expression)
+        assert np.array_equal(screen(right), expected_screen(expression_shapes(expression, "right")))
+        assert eyes.expression("right") is expression
+        assert eyes.expression("left") is Expression.OPEN, "the left eye still shows what it showed"
+    faults = eyes.poll_faults()
+    assert len(faults) == 1 and "left eye" in str(faults[0].error), "the failed eye is reported once"
+    left.replug()
+    eyes.show("happy")
+    assert np.array_equal(screen(left), expected_screen(expression_shapes(Expression.HAPPY, "left")))
+    assert [f.recovered for f in eyes.poll_faults()] == [True]
+
+
+def test_a_silent_left_eye_does_not_keep_the_right_one_dark(
+    eyes: GoldeloxEyes, eye_emulators: dict[str, GoldeloxEmulator]
+) -> None:
+    left, right = eye_emulators["left"], eye_emulators["right"]
+    left.call(lambda: setattr(left, "silent", True))
+    with pytest.raises(DeviceTimeoutError, match="left eye"):
+        eyes.show("surprised")
+    assert np.array_equal(screen(right), expected_screen(expression_shapes(Expression.SURPRISED, "right")))
+    with pytest.raises(InvalidCommandError):
+        eyes.show("grumpy")  # a bad name is refused before any eye is touched
+
+
 def test_baud_change_and_finding_a_display_left_fast(eye_emulators: dict[str, GoldeloxEmulator]) -> None:
     p = params(eye_emulators, run_baudrate=115200, contrast=9)
     with GoldeloxEyes(p) as device:
