@@ -16,12 +16,13 @@ from __future__ import annotations
 import contextlib
 import threading
 from collections.abc import Callable
-from typing import Any, Protocol
+from typing import Any
 
 import can
 
 from drivers.bodyboard.acks import PendingAcks
 from drivers.bodyboard.board_clock import BoardClockMapper
+from drivers.bodyboard.listener import LinkListener
 from drivers.bodyboard.params import BodyBoardParams
 from drivers.bodyboard.protocol import (
     LED_COMMAND_IDS,
@@ -50,24 +51,6 @@ from mini_hw.worker import BackgroundWorker
 
 RECV_POLL_S = 0.01
 """Longest the reader blocks in ``bus.recv``: the granularity of heartbeat checks and of stop()."""
-
-
-class LinkListener(Protocol):
-    """What a device sharing the link is told, from the reader thread or a caller's thread."""
-
-    @property
-    def kind(self) -> str: ...
-
-    name: str
-    clock: Clock
-
-    def on_touch_status(self, mask: int, t: float) -> None: ...
-
-    def on_tick(self, now: float) -> None: ...
-
-    def on_board_restart(self, now: float) -> None: ...
-
-    def on_fault(self, error: HalError | None, t: float, recovered: bool) -> None: ...
 
 
 class BodyBoardLink(Resource):

@@ -18,7 +18,6 @@ unhealthy and queues a :class:`~mini_hw.events.FaultEvent`; a pulled cable does 
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass, field
 from typing import Any
 
 from drivers.dynamixel.bus import BusStats, DynamixelBus
@@ -30,10 +29,11 @@ from drivers.dynamixel.errors import (
     DynamixelStatusError,
     DynamixelTimeoutError,
 )
+from drivers.dynamixel.params import DEFAULT_IDS, DynamixelParams, joint_to_ticks
 from drivers.link_faults import LinkFaults
 from mini_hw.clock import Clock
 from mini_hw.device import DeviceHealth
-from mini_hw.devices.servos import JointCommand, ServoParams, Servos
+from mini_hw.devices.servos import JointCommand, Servos
 from mini_hw.errors import (
     DeviceDisconnectedError,
     DeviceInitError,
@@ -41,89 +41,6 @@ from mini_hw.errors import (
     HalError,
     InvalidCommandError,
 )
-
-DEFAULT_IDS: dict[str, int] = {"base": 1, "left_arm": 2, "right_arm": 3, "head_pan": 4, "head_tilt": 5}
-
-
-@dataclass(frozen=True)
-class DynamixelParams(ServoParams):
-    """Configuration of a Dynamixel bus (joint limits come from :class:`ServoParams`)."""
-
-    port: str = "/dev/ttyUSB0"
-    """pyserial URL of the bus adapter: a device path, ``spy://...``, ``loop://``..."""
-    baudrate: int = 1_000_000
-    model: str = "x-series"
-    """Control table name (see :data:`~drivers.dynamixel.control_table.CONTROL_TABLES`); sets the protocol."""
-    ids: dict[str, int] = field(default_factory=lambda: dict(DEFAULT_IDS))
-    """Servo id of every joint."""
-    offsets_deg: dict[str, float] = field(default_factory=dict)
-    """Servo angle (from its centre) at which the joint is at 0 degrees; default 0."""
-    directions: dict[str, int] = field(default_factory=dict)
-    """+1 (default) or -1 when the servo turns opposite to the joint's positive direction."""
-    timeout_s: float = 0.02
-    """How long one attempt waits for the replies (plus their wire time)."""
-    retries: int = 2
-    """Extra attempts for servos that did not answer (or answered with a CRC error)."""
-    reconnect_interval_s: float = 1.0
-    """After a disconnection, the least time between two attempts to reopen the port."""
-    check_model: bool = True
-    """Refuse to open if a servo reports a model number the control table does not list."""
-    return_delay_us: int | None = None
-    """Program every servo's Return Delay Time (0-508 us, even) at open; None leaves it. The X
-    series ships with 500 us, which alone caps a 5-servo sync-read cycle near 260 Hz at 1 Mbps."""
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        table = CONTROL_TABLES.get(self.model)
-        if table is None:
-            raise ValueError(f"unknown servo model {self.model!r} (known: {', '.join(sorted(CONTROL_TABLES))})")
-        codec = CODECS[table.protocol]
-        missing = [j for j in self.joints if j not in self.ids]
-        if missing:
-            raise ValueError(f"joints {missing} have no servo id in 'ids'")
-        extra = sorted(set(self.ids) - set(self.joints))
-        if extra:
-            raise ValueError(f"'ids' names joints that are not configured: {extra}")
-        seen: dict[int, str] = {}
-        for joint, dxl_id in self.ids.items():
-            if not isinstance(dxl_id, int) or not 0 <= dxl_id <= codec.max_id:
-                raise ValueError(f"ids.{joint}: servo id must be an integer in 0-{codec.max_id}, got {dxl_id!r}")
-            if dxl_id in seen:
-                raise ValueError(f"ids.{joint}: id {dxl_id} is already used by {seen[dxl_id]!r}")
-            seen[dxl_id] = joint
-        for name, table_ in (("offsets_deg", self.offsets_deg), ("directions", self.directions)):
-            unknown = sorted(set(table_) - set(self.joints))
-            if unknown:
-                raise ValueError(f"{name} names unknown joints {unknown}")
-        for joint, direction in self.directions.items():
-            if direction not in (1, -1):
-                raise ValueError(f"directions.{joint} must be 1 or -1, got {direction!r}")
-        if self.baudrate <= 0:
-            raise ValueError(f"baudrate must be > 0, got {self.baudrate}")
-        if not self.timeout_s > 0:
-            raise ValueError(f"timeout_s must be > 0, got {self.timeout_s}")
-        if not 0 <= self.retries <= 10:
-            raise ValueError(f"retries must be in 0-10, got {self.retries}")
-        if self.reconnect_interval_s < 0:
-            raise ValueError(f"reconnect_interval_s must be >= 0, got {self.reconnect_interval_s}")
-        if self.return_delay_us is not None and not (
-            0 <= self.return_delay_us <= 508 and self.return_delay_us % 2 == 0
-        ):
-            raise ValueError(
-                f"return_delay_us must be an even number of microseconds in 0-508, got {self.return_delay_us}"
-            )
-        for joint, cfg in self.joints.items():
-            for limit in (cfg.min_deg, cfg.max_deg):
-                ticks = _joint_to_ticks(table, self.offsets_deg.get(joint, 0.0), self.directions.get(joint, 1), limit)
-                if not table.min_tick <= ticks <= table.max_tick:
-                    raise ValueError(
-                        f"joint {joint!r}: limit {limit} deg maps to raw position {ticks}, outside "
-                        f"{table.min_tick}-{table.max_tick} of {table.name} (check offsets_deg / the limits)"
-                    )
-
-
-def _joint_to_ticks(table: ControlTable, offset: float, direction: int, deg: float) -> int:
-    return table.degrees_to_ticks(offset + direction * deg)
 
 
 class DynamixelServos(Servos):
@@ -159,7 +76,7 @@ class DynamixelServos(Servos):
     def to_ticks(self, joint: str, deg: float) -> int:
         """Joint angle to raw position, through the joint's offset and direction."""
         p = self.params
-        return _joint_to_ticks(self.table, p.offsets_deg.get(joint, 0.0), p.directions.get(joint, 1), deg)
+        return joint_to_ticks(self.table, p.offsets_deg.get(joint, 0.0), p.directions.get(joint, 1), deg)
 
     def to_degrees(self, joint: str, ticks: int) -> float:
         p = self.params
@@ -509,6 +426,7 @@ class DynamixelServos(Servos):
 
 
 __all__ = [
+    "DEFAULT_IDS",
     "DynamixelParams",
     "DynamixelServos",
     "DynamixelStatusError",

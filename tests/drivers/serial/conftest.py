@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TypeVar
 
 import pytest
 
@@ -11,7 +13,10 @@ from drivers.dynamixel.servos import DynamixelParams, DynamixelServos
 from drivers.goldelox.eyes import GoldeloxEyes, GoldeloxParams
 from hal_fakes.emulators.dynamixel import DynamixelEmulator
 from hal_fakes.emulators.goldelox import GoldeloxEmulator
+from hal_fakes.emulators.pty import PtyEmulator
 from mini_hw.clock import SimulatedClock
+
+E = TypeVar("E", bound=PtyEmulator)
 
 
 @pytest.fixture
@@ -20,15 +25,21 @@ def emu_clock() -> SimulatedClock:
     return SimulatedClock()
 
 
-@pytest.fixture
-def dxl_emulator(tmp_path: Path, emu_clock: SimulatedClock) -> Iterator[DynamixelEmulator]:
-    emulator = DynamixelEmulator([1, 2, 3, 4, 5], clock=emu_clock, link=str(tmp_path / "servos"))
+@contextlib.contextmanager
+def serving(emulator: E) -> Iterator[E]:
+    """Run ``emulator`` for the block; its thread must not have failed when it stops."""
     emulator.start()
     try:
         yield emulator
     finally:
         emulator.stop()
         assert emulator.error is None, f"emulator thread failed: {emulator.error!r}"
+
+
+@pytest.fixture
+def dxl_emulator(tmp_path: Path, emu_clock: SimulatedClock) -> Iterator[DynamixelEmulator]:
+    with serving(DynamixelEmulator([1, 2, 3, 4, 5], clock=emu_clock, link=str(tmp_path / "servos"))) as emulator:
+        yield emulator
 
 
 def dxl_params(path: str, **overrides: object) -> DynamixelParams:

@@ -11,6 +11,7 @@ end as soon as the emulator's reply arrives, so these tests are fast and do not 
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -20,6 +21,7 @@ import pytest
 from drivers.dynamixel.control_table import AX_SERIES, X_SERIES, ControlTable
 from hal_fakes.emulators.dynamixel import DynamixelEmulator
 from mini_hw.clock import SimulatedClock
+from tests.drivers.serial.conftest import serving
 
 IDS = [1, 2, 3, 4, 5]
 BAUD = 1_000_000
@@ -60,34 +62,27 @@ class Peer:
         return self.emulator.call(lambda: self.emulator.servos[dxl_id].get(item))
 
 
-def _serve(tmp_path: Path, table: ControlTable) -> Iterator[DynamixelEmulator]:
-    emulator = DynamixelEmulator(IDS, table=table, clock=SimulatedClock(), link=str(tmp_path / "bus"))
-    emulator.start()
-    try:
-        yield emulator
-    finally:
-        emulator.stop()
-        assert emulator.error is None, f"emulator thread failed: {emulator.error!r}"
+@contextlib.contextmanager
+def _peer(tmp_path: Path, table: ControlTable, protocol: float) -> Iterator[Peer]:
+    bus = DynamixelEmulator(IDS, table=table, clock=SimulatedClock(), link=str(tmp_path / "bus"))
+    with serving(bus) as emulator:
+        peer = Peer(emulator, protocol)
+        try:
+            yield peer
+        finally:
+            peer.port.closePort()
 
 
 @pytest.fixture
 def x_peer(tmp_path: Path) -> Iterator[Peer]:
-    for emulator in _serve(tmp_path, X_SERIES):
-        peer = Peer(emulator, 2.0)
-        try:
-            yield peer
-        finally:
-            peer.port.closePort()
+    with _peer(tmp_path, X_SERIES, 2.0) as peer:
+        yield peer
 
 
 @pytest.fixture
 def ax_peer(tmp_path: Path) -> Iterator[Peer]:
-    for emulator in _serve(tmp_path, AX_SERIES):
-        peer = Peer(emulator, 1.0)
-        try:
-            yield peer
-        finally:
-            peer.port.closePort()
+    with _peer(tmp_path, AX_SERIES, 1.0) as peer:
+        yield peer
 
 
 # -- Protocol 2.0 (X series) ---------------------------------------------------------------------
