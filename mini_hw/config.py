@@ -172,7 +172,11 @@ def _check_resource(
         of_type = [name for name, res in resources.items() if issubclass(res.resource_class, needed)]
         type_name = getattr(needed, "type_name", needed.__name__)
         name = of_type[0] if of_type else type_name
-        declare = "" if of_type else f"declare [{RESOURCES}.{name}] with type = {type_name!r} and "
+        declare = (
+            ""
+            if of_type
+            else f"declare [{RESOURCES}.{name}] with type = {type_name!r} (the shared settings go there) and "
+        )
         raise ConfigError(
             f"driver {driver!r} shares its {needed.__name__} with other devices: {declare}write "
             f"resource = {name!r} here (docs/config.md, 'Shared resources')",

@@ -385,7 +385,8 @@ def test_a_failing_board_fails_the_robot_open_naming_it(channel: str) -> None:
         (  # a config written before resources existed: one line saying what to write instead
             {"touch": {"driver": "bodyboard", "interface": "socketcan", "channel": "can0"}},
             "robot.toml [touch] key 'resource': driver 'bodyboard' shares its BodyBoardLink with other devices: "
-            "declare [resources.bodyboard] with type = 'bodyboard' and write resource = 'bodyboard' here",
+            "declare [resources.bodyboard] with type = 'bodyboard' (the shared settings go there) and write "
+            "resource = 'bodyboard' here",
         ),
         (
             {"resources": {"b": {"type": "bodyboard"}}, "leds": {"driver": "bodyboard"}},
