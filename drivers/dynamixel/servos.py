@@ -18,7 +18,6 @@ unhealthy and queues a :class:`~mini_hw.events.FaultEvent`; a pulled cable does 
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass, field
 from typing import Any
 
 from drivers.dynamixel.bus import BusStats, DynamixelBus
@@ -30,9 +29,11 @@ from drivers.dynamixel.errors import (
     DynamixelStatusError,
     DynamixelTimeoutError,
 )
+from drivers.dynamixel.params import DEFAULT_IDS, DynamixelParams, joint_to_ticks
+from drivers.link_faults import LinkFaults
 from mini_hw.clock import Clock
 from mini_hw.device import DeviceHealth
-from mini_hw.devices.servos import JointCommand, ServoParams, Servos
+from mini_hw.devices.servos import JointCommand, Servos
 from mini_hw.errors import (
     DeviceDisconnectedError,
     DeviceInitError,
@@ -40,89 +41,6 @@ from mini_hw.errors import (
     HalError,
     InvalidCommandError,
 )
-
-DEFAULT_IDS: dict[str, int] = {"base": 1, "left_arm": 2, "right_arm": 3, "head_pan": 4, "head_tilt": 5}
-
-
-@dataclass(frozen=True)
-class DynamixelParams(ServoParams):
-    """Configuration of a Dynamixel bus (joint limits come from :class:`ServoParams`)."""
-
-    port: str = "/dev/ttyUSB0"
-    """pyserial URL of the bus adapter: a device path, ``spy://...``, ``loop://``..."""
-    baudrate: int = 1_000_000
-    model: str = "x-series"
-    """Control table name (see :data:`~drivers.dynamixel.control_table.CONTROL_TABLES`); sets the protocol."""
-    ids: dict[str, int] = field(default_factory=lambda: dict(DEFAULT_IDS))
-    """Servo id of every joint."""
-    offsets_deg: dict[str, float] = field(default_factory=dict)
-    """Servo angle (from its centre) at which the joint is at 0 degrees; default 0."""
-    directions: dict[str, int] = field(default_factory=dict)
-    """+1 (default) or -1 when the servo turns opposite to the joint's positive direction."""
-    timeout_s: float = 0.02
-    """How long one attempt waits for the replies (plus their wire time)."""
-    retries: int = 2
-    """Extra attempts for servos that did not answer (or answered with a CRC error)."""
-    reconnect_interval_s: float = 1.0
-    """After a disconnection, the least time between two attempts to reopen the port."""
-    check_model: bool = True
-    """Refuse to open if a servo reports a model number the control table does not list."""
-    return_delay_us: int | None = None
-    """Program every servo's Return Delay Time (0-508 us, even) at open; None leaves it. The X
-    series ships with 500 us, which alone caps a 5-servo sync-read cycle near 260 Hz at 1 Mbps."""
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        table = CONTROL_TABLES.get(self.model)
-        if table is None:
-            raise ValueError(f"unknown servo model {self.model!r} (known: {', '.join(sorted(CONTROL_TABLES))})")
-        codec = CODECS[table.protocol]
-        missing = [j for j in self.joints if j not in self.ids]
-        if missing:
-            raise ValueError(f"joints {missing} have no servo id in 'ids'")
-        extra = sorted(set(self.ids) - set(self.joints))
-        if extra:
-            raise ValueError(f"'ids' names joints that are not configured: {extra}")
-        seen: dict[int, str] = {}
-        for joint, dxl_id in self.ids.items():
-            if not isinstance(dxl_id, int) or not 0 <= dxl_id <= codec.max_id:
-                raise ValueError(f"ids.{joint}: servo id must be an integer in 0-{codec.max_id}, got {dxl_id!r}")
-            if dxl_id in seen:
-                raise ValueError(f"ids.{joint}: id {dxl_id} is already used by {seen[dxl_id]!r}")
-            seen[dxl_id] = joint
-        for name, table_ in (("offsets_deg", self.offsets_deg), ("directions", self.directions)):
-            unknown = sorted(set(table_) - set(self.joints))
-            if unknown:
-                raise ValueError(f"{name} names unknown joints {unknown}")
-        for joint, direction in self.directions.items():
-            if direction not in (1, -1):
-                raise ValueError(f"directions.{joint} must be 1 or -1, got {direction!r}")
-        if self.baudrate <= 0:
-            raise ValueError(f"baudrate must be > 0, got {self.baudrate}")
-        if not self.timeout_s > 0:
-            raise ValueError(f"timeout_s must be > 0, got {self.timeout_s}")
-        if not 0 <= self.retries <= 10:
-            raise ValueError(f"retries must be in 0-10, got {self.retries}")
-        if self.reconnect_interval_s < 0:
-            raise ValueError(f"reconnect_interval_s must be >= 0, got {self.reconnect_interval_s}")
-        if self.return_delay_us is not None and not (
-            0 <= self.return_delay_us <= 508 and self.return_delay_us % 2 == 0
-        ):
-            raise ValueError(
-                f"return_delay_us must be an even number of microseconds in 0-508, got {self.return_delay_us}"
-            )
-        for joint, cfg in self.joints.items():
-            for limit in (cfg.min_deg, cfg.max_deg):
-                ticks = _joint_to_ticks(table, self.offsets_deg.get(joint, 0.0), self.directions.get(joint, 1), limit)
-                if not table.min_tick <= ticks <= table.max_tick:
-                    raise ValueError(
-                        f"joint {joint!r}: limit {limit} deg maps to raw position {ticks}, outside "
-                        f"{table.min_tick}-{table.max_tick} of {table.name} (check offsets_deg / the limits)"
-                    )
-
-
-def _joint_to_ticks(table: ControlTable, offset: float, direction: int, deg: float) -> int:
-    return table.degrees_to_ticks(offset + direction * deg)
 
 
 class DynamixelServos(Servos):
@@ -138,11 +56,12 @@ class DynamixelServos(Servos):
         self._ids: dict[str, int] = dict(self.params.ids)
         self._joint_of: dict[int, str] = {v: k for k, v in self._ids.items()}
         self._bus: DynamixelBus | None = None
-        self._problem: str | None = None
+        self._link = LinkFaults(
+            self.name, self.clock, self._report_fault, reconnect_interval_s=self.params.reconnect_interval_s
+        )
         self._alerts: dict[int, int] = {}
         self._last_speed: dict[str, int] = {}
         self._torque: dict[str, bool] = {}
-        self._last_reconnect = float("-inf")
         self.models: dict[str, int] = {}
         """Model number of each joint's servo, read at open."""
 
@@ -157,7 +76,7 @@ class DynamixelServos(Servos):
     def to_ticks(self, joint: str, deg: float) -> int:
         """Joint angle to raw position, through the joint's offset and direction."""
         p = self.params
-        return _joint_to_ticks(self.table, p.offsets_deg.get(joint, 0.0), p.directions.get(joint, 1), deg)
+        return joint_to_ticks(self.table, p.offsets_deg.get(joint, 0.0), p.directions.get(joint, 1), deg)
 
     def to_degrees(self, joint: str, ticks: int) -> float:
         p = self.params
@@ -206,7 +125,7 @@ class DynamixelServos(Servos):
             raise DeviceInitError(
                 self.name, f"servos on {self.params.port!r} did not initialise: {exc.message}"
             ) from exc
-        self._problem = None
+        self._link.problem = None
         self._alerts = {}
 
     def _identify(self) -> None:
@@ -222,11 +141,8 @@ class DynamixelServos(Servos):
         if missing:
             # Protocol 2.0 scans the whole bus with one broadcast PING; 1.0 must PING one id at a
             # time, so it only looks a little beyond the configured ids.
-            candidates = (
-                None if self.codec.version == 2 else range(min(self.codec.max_id, max(self._ids.values()) + 8) + 1)
-            )
             try:
-                found = bus.scan(candidates)
+                found = bus.scan(self.codec.identify_scan_ids(self._ids.values()))
             except HalError:
                 found = {}
             seen = ", ".join(f"{i} (model {m})" for i, m in found.items()) or "none"
@@ -283,25 +199,18 @@ class DynamixelServos(Servos):
         if dxl_id in self._alerts:
             return
         self._alerts[dxl_id] = error
-        detail = "hardware alert"
-        if self.codec.version == 1:
-            from drivers.dynamixel.protocol1 import error_text
-
-            detail = f"hardware alert: {error_text(error)}"
+        detail = self.codec.alert_text(error) or "hardware alert"
         err = DynamixelHardwareError(self.name, f"{self.describe_id(dxl_id)}: {detail}", dxl_id, error)
         self._fault(err, new_problem=True)
 
     def _fault(self, err: HalError, *, new_problem: bool = False) -> None:
-        """One fault event when the bus goes from working to failing (not one per failed call);
-        ``new_problem`` reports even if it was already failing (a new hardware alert)."""
-        if self._problem is None or new_problem:
-            self._report_fault(err)
-        self._problem = err.message
+        """One fault event when the bus starts failing; ``new_problem`` (a new hardware alert)
+        reports even if it was already failing."""
+        self._link.fault(err, again=new_problem)
 
     def _recovered(self) -> None:
-        if self._problem is not None and not self._alerts:
-            self._problem = None
-            self._report_fault(None, recovered=True)
+        if not self._alerts:
+            self._link.recovered()
 
     def _call(self, fn: Any, *args: Any) -> Any:
         """Run one bus operation: reconnect if needed, turn failures into faults, note recoveries."""
@@ -319,23 +228,18 @@ class DynamixelServos(Servos):
     def _drop_bus(self) -> None:
         if self._bus is not None:
             self._bus.close()
-        self._last_reconnect = self.clock.now()
+        self._link.note_attempt()
 
     def _ensure_connected(self) -> None:
         if self._bus is not None and self._bus.is_open:
             return
-        now = self.clock.now()
-        wait = self.params.reconnect_interval_s - (now - self._last_reconnect)
-        if wait > 0:
-            raise DeviceDisconnectedError(
-                self.name, f"bus {self.params.port!r} is disconnected (next reconnection attempt in {wait:.2f} s)"
-            )
+        self._link.require_attempt_due(f"bus {self.params.port!r} is disconnected")
         self.reconnect()
 
     def reconnect(self) -> None:
         """Reopen the port now, check every servo answers and restore the torque state."""
         self._require_open()
-        self._last_reconnect = self.clock.now()
+        self._link.note_attempt()
         if self._bus is not None:
             self._bus.close()
         bus = self._make_bus()
@@ -392,10 +296,9 @@ class DynamixelServos(Servos):
         return DeviceHealth(True, f"{len(self._ids)} servos answer on {self.params.port} ({', '.join(models)})")
 
     def _hardware_text(self, dxl_id: int, error: int) -> str:
-        if self.codec.version == 1:
-            from drivers.dynamixel.protocol1 import error_text
-
-            return f"hardware alert: {error_text(error)}"
+        text = self.codec.alert_text(error)
+        if text is not None:
+            return text
         name = self.table.hardware_error_item
         if name is None:
             return "hardware alert"
@@ -514,7 +417,7 @@ class DynamixelServos(Servos):
         self._require_open()
         if joint not in self._ids:
             raise InvalidCommandError(self.name, f"unknown joint {joint!r}")
-        if self.codec.version != 2:
+        if not self.codec.supports_reboot:
             raise InvalidCommandError(self.name, "REBOOT needs Protocol 2.0")
         self._call(self.bus.reboot, self._ids[joint])
         self._alerts.pop(self._ids[joint], None)
@@ -523,6 +426,7 @@ class DynamixelServos(Servos):
 
 
 __all__ = [
+    "DEFAULT_IDS",
     "DynamixelParams",
     "DynamixelServos",
     "DynamixelStatusError",
