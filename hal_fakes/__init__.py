@@ -10,7 +10,7 @@ from hal_fakes.camera import FakeCamera
 from hal_fakes.eyes import FakeEyes
 from hal_fakes.leds import FakeLeds
 from hal_fakes.recorder import Command, CommandLog
-from hal_fakes.robot import fake_robot
+from hal_fakes.robot import FakeRobot, fake_robot
 from hal_fakes.servos import FakeServos
 from hal_fakes.speaker import FakeSpeaker
 from hal_fakes.tablet import FakeTablet
@@ -23,6 +23,7 @@ __all__ = [
     "FakeCamera",
     "FakeEyes",
     "FakeLeds",
+    "FakeRobot",
     "FakeServos",
     "FakeSpeaker",
     "FakeTablet",

@@ -2,8 +2,12 @@
 point, so installing the package is enough).
 
 - ``sim_clock``: a fresh :class:`~mini_hw.clock.SimulatedClock` at t = 0.
-- ``fake_robot``: an opened all-fake :class:`~mini_hw.robot.Robot` on ``sim_clock``, closed after
-  the test.
+- ``fake_robot``: an opened :class:`~hal_fakes.robot.FakeRobot` on ``sim_clock``, closed after
+  the test. Annotate the parameter as ``fake_robot: FakeRobot`` and a type checker sees the fakes'
+  own methods (``fake_robot.touch.tap("head")``, ``fake_robot.speaker.said``...).
+
+Faults a test injected are cleared before the robot closes: the test has already seen them, and
+closing (rest pose, torque off) must not turn them into an error of the fixture's teardown.
 """
 
 from __future__ import annotations
@@ -12,8 +16,9 @@ from collections.abc import Iterator
 
 import pytest
 
+from hal_fakes.robot import FakeRobot
+from hal_fakes.robot import fake_robot as make_fake_robot
 from mini_hw.clock import SimulatedClock
-from mini_hw.robot import Robot
 
 
 @pytest.fixture
@@ -22,12 +27,11 @@ def sim_clock() -> SimulatedClock:
 
 
 @pytest.fixture
-def fake_robot(sim_clock: SimulatedClock) -> Iterator[Robot]:
-    from hal_fakes.robot import fake_robot as make_fake_robot
-
+def fake_robot(sim_clock: SimulatedClock) -> Iterator[FakeRobot]:
     robot = make_fake_robot(sim_clock)
     robot.open()
     try:
         yield robot
     finally:
+        robot.clear_faults()
         robot.close()

@@ -6,27 +6,37 @@ from dataclasses import dataclass, field
 
 from hal_fakes.base import FakeDevice
 from hal_fakes.faults import FakeParams
-from mini_hw.devices.speaker import Speaker
+from mini_hw.devices.speaker import DEFAULT_LANGUAGES, Speaker, SpeakerInfo
 
 
 @dataclass(frozen=True)
 class FakeSpeakerParams(FakeParams):
-    """How long speech and sounds last, in clock seconds."""
+    """The languages and sounds the fake has (as a real speaker's info declares them), and how
+    long speech and sounds last, in clock seconds."""
 
+    languages: tuple[str, ...] = DEFAULT_LANGUAGES
+    """Languages ``say()`` accepts; the first is the default (as the espeak driver's voices)."""
     words_per_minute: float = 150.0
     min_utterance_s: float = 0.6
     sound_durations: dict[str, float] = field(default_factory=lambda: {"snore": 3.0})
-    default_sound_s: float = 2.0
+    """The sounds ``play()`` accepts, with their lengths."""
 
     def __post_init__(self) -> None:
+        if not self.languages:
+            raise ValueError("languages must name at least one language")
         if self.words_per_minute <= 0:
             raise ValueError(f"words_per_minute must be > 0, got {self.words_per_minute}")
-        if self.default_sound_s < 0 or self.min_utterance_s < 0:
+        if self.min_utterance_s < 0 or any(not d >= 0 for d in self.sound_durations.values()):
             raise ValueError("durations must be >= 0")
 
 
 class FakeSpeaker(FakeDevice, Speaker):
     Params = FakeSpeakerParams
+
+    @property
+    def info(self) -> SpeakerInfo:
+        p = self.params
+        return SpeakerInfo(tuple(p.languages), p.languages[0], tuple(sorted(p.sound_durations)))
 
     def _open(self) -> None:
         super()._open()
@@ -49,7 +59,7 @@ class FakeSpeaker(FakeDevice, Speaker):
         self._record("play", sound=sound)
         now = self.clock.now()
         self.played.append((now, sound))
-        self._busy_until = now + self.params.sound_durations.get(sound, self.params.default_sound_s)
+        self._busy_until = now + self.params.sound_durations[sound]
 
     def _is_busy(self) -> bool:
         self._check_fault("is_busy")

@@ -2,20 +2,39 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from hal_fakes.base import FakeDevice
 from hal_fakes.faults import FakeParams
+from mini_hw.devices.checks import check_int, check_number
 from mini_hw.devices.tablet import (
+    DEFAULT_MEDIA_TYPES,
     MenuContent,
     QuestionContent,
     Tablet,
     TabletContent,
     TabletEvent,
     TabletEventKind,
+    TabletInfo,
 )
 from mini_hw.errors import InvalidCommandError
 from mini_hw.events import EventQueue
+
+
+@dataclass(frozen=True)
+class FakeTabletParams(FakeParams):
+    """What the fake shows, declared as a real tablet's info declares it (same defaults as the
+    web tablet). The fake has no files: any path with a listed extension is shown."""
+
+    media_types: dict[str, tuple[str, ...]] = field(default_factory=lambda: dict(DEFAULT_MEDIA_TYPES))
+    max_options: int = 8
+    max_text_chars: int = 500
+
+    def __post_init__(self) -> None:
+        self.to_info()  # raises ValueError for values no tablet could have
+
+    def to_info(self) -> TabletInfo:
+        return TabletInfo(dict(self.media_types), self.max_options, self.max_text_chars)
 
 
 @dataclass(frozen=True)
@@ -28,7 +47,15 @@ class Shown:
 
 
 class FakeTablet(FakeDevice, Tablet):
-    Params = FakeParams
+    Params = FakeTabletParams
+
+    def __init__(self, params: FakeTabletParams | None = None, **kwargs: object) -> None:
+        super().__init__(params, **kwargs)  # type: ignore[arg-type]
+        self._info = self.params.to_info()
+
+    @property
+    def info(self) -> TabletInfo:
+        return self._info
 
     def _open(self) -> None:
         super()._open()
@@ -42,6 +69,7 @@ class FakeTablet(FakeDevice, Tablet):
         content = self.current
         if not isinstance(content, MenuContent | QuestionContent):
             raise InvalidCommandError(self.name, f"nothing to choose from: the tablet shows {content!r}")
+        index = check_int(self.name, "option index", index)
         if not 0 <= index < len(content.options):
             raise InvalidCommandError(self.name, f"option {index} does not exist ({len(content.options)} options)")
         if self.frozen:
@@ -53,8 +81,8 @@ class FakeTablet(FakeDevice, Tablet):
     def touch_at(self, x: float, y: float) -> None:
         """The user touches the screen at normalised coordinates (0-1, origin top-left)."""
         self._require_open()
-        if not (0.0 <= x <= 1.0 and 0.0 <= y <= 1.0):
-            raise InvalidCommandError(self.name, f"touch ({x}, {y}) is outside the screen [0, 1] x [0, 1]")
+        x = check_number(self.name, "touch x", x, 0.0, 1.0)
+        y = check_number(self.name, "touch y", y, 0.0, 1.0)
         if self.frozen:
             return
         self._events.put(TabletEvent(TabletEventKind.TOUCH, self.clock.now(), self.content_id, x=x, y=y))

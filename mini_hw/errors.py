@@ -50,6 +50,11 @@ class InvalidCommandError(HalError, ValueError):
     """A command's arguments are out of range; nothing was sent to the device."""
 
 
+class InvalidArgumentTypeError(InvalidCommandError, TypeError):
+    """An argument has the wrong type (a string where an :class:`RGB` goes, bytes for a text, a
+    bool for a number...); nothing was sent to the device. Also a ``TypeError``."""
+
+
 class JointLimitError(InvalidCommandError):
     """A servo target or speed is outside the joint's configured limits; nothing was sent."""
 

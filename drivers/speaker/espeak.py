@@ -11,6 +11,12 @@ While it plays a WAV, the worker sets the attached mouth LEDs (see
 the envelope is computed from the file before playback (RMS per frame, mapped onto the 8 mouth
 LEDs over ``mouth_range_db`` below the file's loudest frame), and followed on the robot clock.
 
+Capabilities (:attr:`EspeakSpeaker.info`): the languages are the configured ``voices`` plus every
+language espeak-ng lists (``espeak-ng --voices``, asked at open; those speak with espeak-ng's own
+voice of that name); the sounds are the configured names plus every audio file of ``sounds_dir``
+(by file name). The HAL's :meth:`~mini_hw.devices.speaker.Speaker.say` and ``play`` refuse
+anything else before this driver runs.
+
 ``open()`` fails with a :class:`~mini_hw.errors.DeviceInitError` that says what is missing when
 espeak-ng, a configured voice, the player or the audio device is not there; it never falls back to
 something silent.
@@ -36,9 +42,12 @@ from drivers.audio.wav import WavError, read_wav, write_wav
 from mini_hw.clock import Clock
 from mini_hw.device import DeviceHealth
 from mini_hw.devices.leds import MOUTH_LEDS
-from mini_hw.devices.speaker import Speaker
+from mini_hw.devices.speaker import Speaker, SpeakerInfo
 from mini_hw.errors import DeviceInitError, DeviceOperationError, HalError, InvalidCommandError
 from mini_hw.worker import BackgroundWorker
+
+SOUND_SUFFIXES = (".wav", ".ogg", ".oga", ".flac", ".mp3", ".opus")
+"""Files of ``sounds_dir`` with these extensions are sounds ``play()`` knows by their file name."""
 
 DEFAULT_PLAYERS: tuple[tuple[str, ...], ...] = (
     ("paplay", "{file}"),
@@ -53,7 +62,8 @@ class EspeakParams:
     language: str = "es"
     """Language of ``say()`` when the caller gives none."""
     voices: dict[str, str] = field(default_factory=lambda: {"es": "es", "en": "en-us"})
-    """espeak-ng voice for each language code (``espeak-ng --voices`` lists them)."""
+    """espeak-ng voice for each language code (``espeak-ng --voices`` lists them); a language
+    espeak-ng has but this does not name is spoken with espeak-ng's voice of that name."""
     speed_wpm: int = 150
     pitch: int = 50
     """0-99."""
@@ -69,6 +79,7 @@ class EspeakParams:
     sounds: dict[str, str] = field(default_factory=dict)
     """Named sounds for ``play(name)``: name -> file (relative paths are under ``sounds_dir``)."""
     sounds_dir: str = "."
+    """Where named sounds are; every audio file in it can also be played by its file name."""
     mouth: bool = True
     """Drive the attached mouth LEDs with the loudness of the audio."""
     mouth_fps: float = 25.0
@@ -145,6 +156,14 @@ class EspeakSpeaker(Speaker):
         """The mouth levels computed for the last WAV played (one per 1/mouth_fps)."""
         self.history: deque[tuple[float, str, str]] = deque(maxlen=1000)
         """(clock time, "say"|"play", text or file) of the last 1000 requests that started playing."""
+        p = self.params
+        self._info = SpeakerInfo(tuple(sorted(p.voices)), p.language, tuple(sorted(p.sounds)))
+
+    @property
+    def info(self) -> SpeakerInfo:
+        """Before open: the configured voices and sounds. From open on: also every language
+        espeak-ng lists (``espeak-ng --voices``) and every audio file in ``sounds_dir``."""
+        return self._info
 
     # -- lifecycle ---------------------------------------------------------------------------
     def _open(self) -> None:
@@ -160,6 +179,8 @@ class EspeakSpeaker(Speaker):
         try:
             for language, voice in p.voices.items():
                 self._check_voice(language, voice)
+            languages = sorted(set(p.voices) | self._espeak_languages())
+            self._info = SpeakerInfo(tuple(languages), p.language, self._find_sounds())
             if p.check_device:
                 self._check_device()
         except BaseException:
@@ -198,6 +219,30 @@ class EspeakSpeaker(Speaker):
                 f"espeak-ng has no voice {voice!r} for language {language!r}"
                 f" ({detail[-1] if detail else f'exit {result.returncode}'}); see espeak-ng --voices",
             )
+
+    def _espeak_languages(self) -> set[str]:
+        """The language codes espeak-ng has a voice for (second column of ``--voices``)."""
+        try:
+            result = subprocess.run([self._espeak, "--voices"], capture_output=True, timeout=10, check=False)
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            raise DeviceInitError(self.name, f"cannot list espeak-ng's voices: {exc}") from exc
+        if result.returncode != 0:
+            raise DeviceInitError(self.name, f"espeak-ng --voices exited with {result.returncode}")
+        lines = result.stdout.decode(errors="replace").splitlines()[1:]
+        return {fields[1] for fields in (line.split() for line in lines) if len(fields) >= 2}
+
+    def _find_sounds(self) -> tuple[str, ...]:
+        """The configured sound names (each file must exist) and the audio files of ``sounds_dir``."""
+        folder = Path(self.params.sounds_dir)
+        if not folder.is_dir():
+            raise DeviceInitError(self.name, f"sounds_dir {self.params.sounds_dir!r} is not a directory")
+        for sound in self.params.sounds:
+            try:
+                self.resolve_sound(sound)
+            except InvalidCommandError as exc:
+                raise DeviceInitError(self.name, exc.message) from None
+        files = {f.name for f in folder.iterdir() if f.suffix.lower() in SOUND_SUFFIXES and f.is_file()}
+        return tuple(sorted(files | set(self.params.sounds)))
 
     def _check_device(self) -> None:
         assert self._tmp is not None
@@ -250,12 +295,7 @@ class EspeakSpeaker(Speaker):
         self._wake.set()
 
     def _say(self, text: str, language: str | None) -> None:
-        lang = language or self.params.language
-        if lang not in self.params.voices:
-            raise InvalidCommandError(
-                self.name, f"no voice for language {lang!r} (configured: {', '.join(self.params.voices)})"
-            )
-        self._submit("say", text, language=lang)
+        self._submit("say", text, language=language or self.params.language)
 
     def resolve_sound(self, sound: str) -> Path:
         """The file of a named sound or a path; raises :class:`InvalidCommandError` if none exists."""
@@ -313,7 +353,8 @@ class EspeakSpeaker(Speaker):
         assert self._tmp is not None
         if job.kind == "say":
             job.wav = Path(self._tmp.name) / f"say-{job.gen}.wav"
-            lang_voice = self.params.voices[job.language or self.params.language]
+            language = job.language or self.params.language
+            lang_voice = self.params.voices.get(language, language)  # espeak-ng's own voice otherwise
             cmd = [
                 self._espeak,
                 "-v",

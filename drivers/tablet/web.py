@@ -55,6 +55,7 @@ from mini_hw.devices.tablet import (
     TabletContent,
     TabletEvent,
     TabletEventKind,
+    TabletInfo,
     TextContent,
     VideoContent,
 )
@@ -70,6 +71,8 @@ KNOWN_SCREENS = 64
 """How many past screens a late choice or touch may still refer to."""
 _STATIC_FILES = {"tablet.js": "text/javascript; charset=utf-8", "tablet.css": "text/css; charset=utf-8"}
 _CHUNK = 64 * 1024
+WEB_TABLET_INFO = TabletInfo()
+"""The web tablet's capabilities: the HAL's defaults (formats every browser shows)."""
 
 
 @dataclass(frozen=True)
@@ -133,6 +136,11 @@ class WebTablet(Tablet):
         self._last_rejection = ""
         self._index_html = ""
         self._static: dict[str, bytes] = {}
+
+    @property
+    def info(self) -> TabletInfo:
+        """What a browser shows: images and videos of the usual web formats, up to 8 options."""
+        return WEB_TABLET_INFO
 
     # -- public extras -----------------------------------------------------------------------
     @property
@@ -275,7 +283,6 @@ class WebTablet(Tablet):
     # -- the interface -----------------------------------------------------------------------
     def _show(self, content: TabletContent, content_id: int) -> None:
         self._check_worker()
-        self._check_texts(content)
         screen: dict[str, Any] = {"content_id": content_id}
         if isinstance(content, ImageContent):
             screen.update(kind="image", src=self._media_url(content.path, content_id))
@@ -291,21 +298,6 @@ class WebTablet(Tablet):
         else:
             raise InvalidCommandError(self.name, f"cannot show {content!r}: not a tablet content")
         self._publish(screen, content_id, content)
-
-    def _check_texts(self, content: TabletContent) -> None:
-        """Texts must be strings (the page shows them as they are; nothing is converted)."""
-        texts: list[tuple[str, Any]] = []
-        if isinstance(content, TextContent):
-            texts = [("text", content.text)]
-        elif isinstance(content, MenuContent):
-            texts = [("prompt", content.prompt), *(("option", o) for o in content.options)]
-        elif isinstance(content, QuestionContent):
-            texts = [("question", content.question), *(("option", o) for o in content.options)]
-        for what, value in texts:
-            if not isinstance(value, str):
-                raise InvalidCommandError(self.name, f"{what} must be a string, got {type(value).__name__} {value!r}")
-        if isinstance(content, VideoContent) and not isinstance(content.loop, bool):
-            raise InvalidCommandError(self.name, f"loop must be true or false, got {content.loop!r}")
 
     def _clear(self) -> None:
         self._check_worker()
@@ -331,8 +323,6 @@ class WebTablet(Tablet):
         return {"version": self._version, "content_id": self.content_id, "kind": "blank", "title": self.params.title}
 
     def _media_url(self, path: str, content_id: int) -> str:
-        if not isinstance(path, str) or not path or "\x00" in path:
-            raise InvalidCommandError(self.name, f"media path must be a non-empty string, got {path!r}")
         root = self.media_root
         p = Path(path)
         resolved = (p if p.is_absolute() else root / p).resolve()

@@ -7,12 +7,14 @@ The DS325 gives a 320x240 depth map (millimetres, useful range about 0.2-1.5 m, 
 from __future__ import annotations
 
 import abc
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
 from mini_hw.device import Device
+from mini_hw.devices.checks import check_optional_timeout, is_integer, is_number
 from mini_hw.errors import FrameError
 
 
@@ -57,8 +59,10 @@ def validate_frame(frame: RGBDFrame, info: CameraInfo, device: str = "camera") -
     _check_array(frame.color, (ch, cw, 3), np.uint8, "color", device)
     _check_array(frame.depth, (dh, dw), np.uint16, "depth", device)
     _check_array(frame.confidence, (dh, dw), np.uint16, "confidence", device)
-    if frame.frame_number < 0:
-        raise FrameError(device, f"frame_number must be >= 0, got {frame.frame_number}")
+    if not is_integer(frame.frame_number) or frame.frame_number < 0:
+        raise FrameError(device, f"frame_number must be an int >= 0, got {frame.frame_number!r}")
+    if not is_number(frame.timestamp) or not math.isfinite(frame.timestamp):
+        raise FrameError(device, f"timestamp must be a finite number, got {frame.timestamp!r}")
     return frame
 
 
@@ -86,6 +90,7 @@ class Camera(Device):
 
         Raises :class:`DeviceTimeoutError` when no frame arrives in time.
         """
+        timeout = check_optional_timeout(self.name, "timeout", timeout)
         self._require_open()
         return validate_frame(self._read(timeout), self.info, self.name)
 

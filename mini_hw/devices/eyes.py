@@ -5,12 +5,13 @@ from __future__ import annotations
 import abc
 import enum
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 from mini_hw.clock import Clock
 from mini_hw.device import Device
-from mini_hw.devices.leds import RGB
+from mini_hw.devices.checks import check_bool, check_int, type_error
+from mini_hw.devices.leds import RGB, check_rgb
 from mini_hw.errors import InvalidCommandError
 
 EyeSide = Literal["left", "right"]
@@ -73,23 +74,29 @@ class Line:
 Shape = Clear | Circle | Rectangle | Line
 
 
-def validate_shape(shape: Shape, device: str) -> None:
-    """Reject shapes whose anchor points lie off the screen or whose sizes are negative."""
+_COORDINATES: dict[type, tuple[str, ...]] = {
+    Circle: ("x", "y", "r"),
+    Rectangle: ("x1", "y1", "x2", "y2"),
+    Line: ("x1", "y1", "x2", "y2"),
+}
+
+
+def validate_shape(shape: Shape, device: str) -> Shape:
+    """Check one shape and return it with plain-int coordinates: it must be one of the shape
+    classes, coordinates integers (numpy ones too, no bools), anchor points on the screen,
+    a circle's radius 0-128, ``color`` an :class:`RGB` and ``filled`` a bool."""
+    if not isinstance(shape, Clear | Circle | Rectangle | Line):
+        raise type_error(device, "a shape", "a Clear, Circle, Rectangle or Line", shape)
+    values: dict[str, Any] = {"color": check_rgb(device, f"{type(shape).__name__}.color", shape.color)}
     if isinstance(shape, Clear):
-        return
-    if isinstance(shape, Circle):
-        points = [(shape.x, shape.y)]
-        if shape.r < 0 or shape.r > SCREEN_SIZE:
-            raise InvalidCommandError(device, f"circle radius must be in 0-{SCREEN_SIZE}, got {shape.r}")
-    elif isinstance(shape, Rectangle | Line):
-        points = [(shape.x1, shape.y1), (shape.x2, shape.y2)]
-    else:
-        raise InvalidCommandError(device, f"not a shape: {shape!r}")
-    for x, y in points:
-        if not (0 <= x < SCREEN_SIZE and 0 <= y < SCREEN_SIZE):
-            raise InvalidCommandError(
-                device, f"point ({x}, {y}) of {type(shape).__name__} is off the {SCREEN_SIZE}x{SCREEN_SIZE} screen"
-            )
+        return shape if values["color"] is shape.color else replace(shape, **values)
+    limit = SCREEN_SIZE - 1
+    for field in _COORDINATES[type(shape)]:
+        high = SCREEN_SIZE if field == "r" else limit
+        values[field] = check_int(device, f"{type(shape).__name__}.{field}", getattr(shape, field), 0, high)
+    if isinstance(shape, Circle | Rectangle):
+        values["filled"] = check_bool(device, f"{type(shape).__name__}.filled", shape.filled)
+    return replace(shape, **values)
 
 
 class Eyes(Device):
@@ -103,32 +110,40 @@ class Eyes(Device):
 
     def expression(self, eye: EyeSide) -> Expression | None:
         """The expression last shown on ``eye`` (None after custom drawing or at start)."""
-        return self._expressions[eye]
+        (side,) = self._sides(eye, allow_both=False)
+        return self._expressions[side]
 
     def show(self, expression: Expression | str, eye: EyeSide | None = None) -> None:
         """Show a named expression on one eye, or on both when ``eye`` is None."""
-        self._require_open()
+        if not isinstance(expression, str):  # an Expression is a str too
+            raise type_error(self.name, "expression", "an Expression or its name", expression)
         try:
             expr = Expression(expression)
         except ValueError:
             names = ", ".join(e.value for e in Expression)
             raise InvalidCommandError(self.name, f"unknown expression {expression!r} (known: {names})") from None
-        for side in self._sides(eye):
+        sides = self._sides(eye, allow_both=True)
+        self._require_open()
+        for side in sides:
             self._show(side, expr)
             self._expressions[side] = expr
 
     def draw(self, eye: EyeSide, shapes: Sequence[Shape]) -> None:
         """Draw ``shapes`` in order on one eye (start with :class:`Clear` for a fresh picture)."""
+        (side,) = self._sides(eye, allow_both=False)
+        if not isinstance(shapes, list | tuple):
+            raise type_error(self.name, "shapes", "a list or tuple of shapes", shapes)
+        checked = [validate_shape(shape, self.name) for shape in shapes]
         self._require_open()
-        (side,) = self._sides(eye)
-        for shape in shapes:
-            validate_shape(shape, self.name)
-        self._draw(side, list(shapes))
+        self._draw(side, checked)
         self._expressions[side] = None
 
-    def _sides(self, eye: EyeSide | None) -> tuple[EyeSide, ...]:
-        if eye is None:
+    def _sides(self, eye: EyeSide | None, *, allow_both: bool = True) -> tuple[EyeSide, ...]:
+        """The sides ``eye`` names (both for None, when ``allow_both``); drivers use it too."""
+        if eye is None and allow_both:
             return EYE_SIDES
+        if not isinstance(eye, str):
+            raise type_error(self.name, "eye", "'left' or 'right'", eye)
         if eye not in EYE_SIDES:
             raise InvalidCommandError(self.name, f"eye must be 'left' or 'right', got {eye!r}")
         return (eye,)

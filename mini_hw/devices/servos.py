@@ -15,6 +15,7 @@ from typing import Any, ClassVar
 
 from mini_hw.clock import Clock, deadline
 from mini_hw.device import Device
+from mini_hw.devices.checks import check_bool, check_number, check_optional_timeout, is_number, type_error
 from mini_hw.errors import DeviceTimeoutError, InvalidCommandError, JointLimitError
 
 JOINT_NAMES: tuple[str, ...] = ("base", "left_arm", "right_arm", "head_pan", "head_tilt")
@@ -87,16 +88,21 @@ def plan_move(
     """
     if speed_dps is not None and duration_s is not None:
         raise InvalidCommandError(device, "give speed_dps or duration_s, not both")
-    if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
-        raise InvalidCommandError(device, f"duration_s must be a finite number > 0, got {duration_s}")
+    if duration_s is not None:
+        duration_s = check_number(device, "duration_s", duration_s, 0.0, low_open=True)
+    if speed_dps is not None and not is_number(speed_dps):
+        raise type_error(device, "speed_dps", "a number", speed_dps)
+    if not isinstance(targets, Mapping):
+        raise type_error(device, "targets", "a mapping of joint name to degrees", targets)
     if not targets:
         raise InvalidCommandError(device, "no joint targets given")
     plan: dict[str, JointCommand] = {}
-    for joint, target in targets.items():
-        if joint not in joints:
-            raise JointLimitError(device, joint, f"unknown joint (known: {', '.join(joints)})")
+    for joint, value in targets.items():
+        check_joint(device, joints, joint)
         cfg = joints[joint]
-        target = float(target)
+        if not is_number(value):
+            raise type_error(device, f"target of joint {joint!r}", "a number of degrees", value)
+        target = float(value)
         if not math.isfinite(target) or not cfg.min_deg <= target <= cfg.max_deg:
             raise JointLimitError(
                 device, joint, f"target {target} deg is outside the limits [{cfg.min_deg}, {cfg.max_deg}]"
@@ -121,6 +127,15 @@ def plan_move(
     return plan
 
 
+def check_joint(device: str, joints: Mapping[str, JointConfig], joint: Any) -> str:
+    """``joint``, a string naming one of ``joints``; :class:`JointLimitError` if it names none."""
+    if not isinstance(joint, str):
+        raise type_error(device, "a joint name", "a string", joint)
+    if joint not in joints:
+        raise JointLimitError(device, joint, f"unknown joint (known: {', '.join(joints)})")
+    return joint
+
+
 class Servos(Device):
     """The robot's joints, moved together through one bus."""
 
@@ -143,10 +158,12 @@ class Servos(Device):
         duration_s: float | None = None,
     ) -> None:
         """Start moving the given joints; returns at once (see :meth:`is_moving`)."""
+        # Everything but a timed move's speeds is checked before anything touches the bus.
+        plan = plan_move(self.name, self.joints, {}, targets, speed_dps, duration_s)
         self._require_open()
-        # Present positions matter only for timed moves; skipping the read saves a bus round trip.
-        current = self.positions() if duration_s is not None else {}
-        plan = plan_move(self.name, self.joints, current, targets, speed_dps, duration_s)
+        if duration_s is not None:
+            # Present positions matter only for timed moves; skipping the read saves a round trip.
+            plan = plan_move(self.name, self.joints, self.positions(), targets, None, duration_s)
         self._move(plan)
 
     def positions(self) -> dict[str, float]:
@@ -156,23 +173,30 @@ class Servos(Device):
 
     def set_torque(self, enabled: bool, joints: Iterable[str] | None = None) -> None:
         """Turn holding torque on or off for the given joints (all by default)."""
+        on = check_bool(self.name, "enabled", enabled)
+        if joints is None:
+            names = list(self.joints)
+        elif isinstance(joints, str | bytes) or not isinstance(joints, Iterable):
+            raise type_error(self.name, "joints", "a list of joint names (or None for all)", joints)
+        else:
+            names = [check_joint(self.name, self.joints, joint) for joint in joints]
+            if not names:
+                raise InvalidCommandError(self.name, "set_torque() got an empty list of joints")
         self._require_open()
-        names = list(self.joints) if joints is None else list(joints)
-        for joint in names:
-            if joint not in self.joints:
-                raise JointLimitError(self.name, joint, "unknown joint")
-        self._set_torque(bool(enabled), names)
+        self._set_torque(on, names)
 
     def is_moving(self, joint: str | None = None) -> bool:
         """Whether ``joint`` (or any joint, when None) is still travelling to its target."""
+        if joint is not None:
+            check_joint(self.name, self.joints, joint)
         self._require_open()
-        if joint is not None and joint not in self.joints:
-            raise JointLimitError(self.name, joint, "unknown joint")
         return self._is_moving(joint)
 
     def wait_until_still(self, timeout: float | None = 10.0, poll_s: float = 0.02) -> None:
         """Block (on the injected clock) until no joint moves; raise :class:`DeviceTimeoutError`
         if they are still moving after ``timeout`` seconds (``None``: wait forever)."""
+        timeout = check_optional_timeout(self.name, "timeout", timeout)
+        poll_s = check_number(self.name, "poll_s", poll_s, 0.0, 60.0, low_open=True)
         until = deadline(self.clock, timeout)
         while self.is_moving():
             if until is not None and self.clock.now() >= until:

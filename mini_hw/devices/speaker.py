@@ -3,10 +3,37 @@
 from __future__ import annotations
 
 import abc
+from dataclasses import dataclass
 
 from mini_hw.device import Device
+from mini_hw.devices.checks import check_choice, check_text
 from mini_hw.devices.leds import Leds
-from mini_hw.errors import InvalidCommandError
+
+DEFAULT_LANGUAGES: tuple[str, ...] = ("es", "en")
+"""The languages Mini speaks out of the box (the espeak driver's default voices)."""
+MAX_TEXT_CHARS = 2000
+"""Longest text ``say()`` takes: about two minutes of speech, well below the OS's argument limit."""
+
+
+@dataclass(frozen=True)
+class SpeakerInfo:
+    """What a speaker can do; :meth:`Speaker.say` and :meth:`Speaker.play` refuse anything else.
+
+    A driver's info is final once the device is open (the espeak driver asks espeak-ng for its
+    languages and lists its sound directory then).
+    """
+
+    languages: tuple[str, ...] = DEFAULT_LANGUAGES
+    """Language codes ``say(text, language)`` accepts."""
+    default_language: str = DEFAULT_LANGUAGES[0]
+    """The language of ``say(text)`` without one."""
+    sounds: tuple[str, ...] = ()
+    """Names ``play(sound)`` accepts."""
+    max_text_chars: int = MAX_TEXT_CHARS
+
+    def __post_init__(self) -> None:
+        if self.default_language not in self.languages:
+            raise ValueError(f"default language {self.default_language!r} is not among {list(self.languages)}")
 
 
 class Speaker(Device):
@@ -27,18 +54,24 @@ class Speaker(Device):
         """The LEDs attached with :meth:`attach_mouth`, if any."""
         return self._mouth_leds
 
+    @property
+    @abc.abstractmethod
+    def info(self) -> SpeakerInfo:
+        """The languages and sounds this speaker has."""
+
     def say(self, text: str, language: str | None = None) -> None:
-        """Speak ``text`` (language code such as ``"es"`` or ``"en"``; None: the configured one)."""
+        """Speak ``text`` in ``language`` (one of ``info.languages``; None: ``info.default_language``)."""
         self._require_open()
-        if not isinstance(text, str) or not text.strip():
-            raise InvalidCommandError(self.name, "say() needs a non-empty text")
+        info = self.info
+        text = check_text(self.name, "say() text", text, non_empty=True, max_chars=info.max_text_chars)
+        if language is not None:
+            language = check_choice(self.name, "language", language, info.languages)
         self._say(text, language)
 
     def play(self, sound: str) -> None:
-        """Play the sound called ``sound`` (a name the driver knows, or a file path)."""
+        """Play the sound called ``sound`` (one of ``info.sounds``)."""
         self._require_open()
-        if not isinstance(sound, str) or not sound.strip():
-            raise InvalidCommandError(self.name, "play() needs a sound name")
+        sound = check_choice(self.name, "sound", sound, self.info.sounds)
         self._play(sound)
 
     @property

@@ -15,7 +15,7 @@ from hal_fakes import (
     FakeVoiceActivity,
 )
 from mini_hw.clock import SimulatedClock
-from tests.contract.kit import (
+from mini_hw.testing.contract import (
     CameraContract,
     EyesContract,
     LedsContract,

@@ -21,7 +21,7 @@ from mini_hw.config import parse_config
 from mini_hw.devices.voice import VoiceEventKind
 from mini_hw.errors import DeviceInitError, DeviceOperationError, DeviceTimeoutError
 from mini_hw.params import ParamError, build_params
-from tests.contract.kit import VoiceContract
+from mini_hw.testing.contract import VoiceContract
 from tests.drivers.audio.conftest import StreamFactory, ThreadedInputStream, needs_silero
 
 STARTED, ENDED = VoiceEventKind.SPEECH_STARTED, VoiceEventKind.SPEECH_ENDED

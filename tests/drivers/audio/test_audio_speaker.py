@@ -21,7 +21,7 @@ from hal_fakes import FakeLeds
 from mini_hw.clock import MonotonicClock, SimulatedClock
 from mini_hw.errors import DeviceInitError, DeviceOperationError, InvalidCommandError
 from mini_hw.robot import Robot
-from tests.contract.kit import SpeakerContract
+from mini_hw.testing.contract import SpeakerContract
 
 pytestmark = pytest.mark.skipif(
     shutil.which("espeak-ng") is None, reason="espeak-ng is not installed (apt install espeak-ng)"
@@ -159,8 +159,9 @@ def test_languages_use_their_own_voices(make: Callable[..., EspeakSpeaker], tmp_
 
 def test_unknown_language_is_rejected(make: Callable[..., EspeakSpeaker]) -> None:
     dev = make(player=["true"])
-    with pytest.raises(InvalidCommandError, match="no voice for language 'fr'"):
-        dev.say("Bonjour", language="fr")
+    assert "fr-fr" in dev.info.languages  # espeak-ng has it, though no voice is configured for it
+    with pytest.raises(InvalidCommandError, match="unknown language 'xx-nope'"):
+        dev.say("Bonjour", language="xx-nope")
     assert not dev.is_busy
 
 
@@ -172,7 +173,8 @@ def test_play_named_sound_and_unknown_sound(make: Callable[..., EspeakSpeaker], 
     dev.play("snore")
     wait_until(lambda: not dev.is_busy)
     assert out.read_bytes() == sound.read_bytes()
-    with pytest.raises(InvalidCommandError, match="unknown sound 'purr'.*named sounds: snore"):
+    assert dev.info.sounds == ("snore", "snore.wav")  # the named sound and the file of sounds_dir
+    with pytest.raises(InvalidCommandError, match="unknown sound 'purr' \\(known: 'snore', 'snore.wav'\\)"):
         dev.play("purr")
 
 

@@ -13,7 +13,7 @@ from drivers.bodyboard.link import BodyBoardLink
 from drivers.bodyboard.touch import CanTouchSensors
 from hal_fakes.emulators.bodyboard import BodyBoardEmulator
 from mini_hw.clock import SimulatedClock
-from tests.contract.kit import LedsContract, TouchContract
+from mini_hw.testing.contract import LedsContract, TouchContract
 from tests.drivers.can.conftest import board_link, settle
 
 

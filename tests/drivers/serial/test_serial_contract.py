@@ -18,7 +18,7 @@ from hal_fakes.emulators.dynamixel import DynamixelEmulator
 from hal_fakes.emulators.goldelox import GoldeloxEmulator
 from mini_hw.clock import SimulatedClock
 from mini_hw.device import Device
-from tests.contract.kit import EyesContract, ServosContract
+from mini_hw.testing.contract import EyesContract, ServosContract
 
 
 class TestDynamixelServosOnEmulator(ServosContract):

@@ -54,7 +54,8 @@ def test_serves_and_prints_a_choice_as_json() -> None:
     [
         (["--port", "70000"], "port must be in 0-65535"),
         (["--count", "-1"], "--count and --duration must be >= 0"),
-        (["--port", "0", "--image", "../etc/passwd"], "outside media_dir"),
+        (["--port", "0", "--image", "../etc/passwd.png"], "outside media_dir"),
+        (["--port", "0", "--image", "passwd"], "this tablet shows images of the types .png"),
     ],
 )
 def test_bad_arguments_are_one_line_and_exit_2(

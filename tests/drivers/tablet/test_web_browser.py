@@ -18,7 +18,7 @@ import pytest
 
 from drivers.tablet.web import WebTablet, WebTabletParams
 from mini_hw.devices.tablet import TabletEventKind
-from tests.contract.kit import TabletContract
+from mini_hw.testing.contract import TabletContract
 from tests.drivers.tablet.conftest import missing_browser, write_png
 
 pytestmark = pytest.mark.skipif(missing_browser() is not None, reason=str(missing_browser()))

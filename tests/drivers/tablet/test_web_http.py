@@ -328,8 +328,8 @@ def test_media_is_served_with_its_type(tablet: WebTablet, media_dir: Path) -> No
     assert status == 200 and headers["Content-Type"] == "image/png"
     assert body == (media_dir / "cat.png").read_bytes()
     (media_dir / "sub dir").mkdir()
-    (media_dir / "sub dir" / "ñ.txt").write_text("hola", encoding="utf-8")
-    tablet.show_image("sub dir/ñ.txt")
+    (media_dir / "sub dir" / "ñ.png").write_text("hola", encoding="utf-8")
+    tablet.show_image("sub dir/ñ.png")
     src = content(tablet)["src"]
     assert get(tablet, src)[2] == b"hola"
 
