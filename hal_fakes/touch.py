@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 from hal_fakes.base import FakeDevice
 from hal_fakes.faults import FakeParams
+from mini_hw.devices.checks import check_choice
 from mini_hw.devices.touch import TouchEvent, TouchParams, TouchSensors
-from mini_hw.errors import InvalidCommandError
 from mini_hw.events import EventQueue
 
 
@@ -40,8 +40,7 @@ class FakeTouchSensors(FakeDevice, TouchSensors):
 
     def _set(self, pad: str, touched: bool) -> None:
         self._require_open()
-        if pad not in self._touched:
-            raise InvalidCommandError(self.name, f"unknown pad {pad!r} (pads: {', '.join(self.pads)})")
+        pad = check_choice(self.name, "pad", pad, self.pads)
         if self.frozen or self._touched[pad] == touched:
             return
         self._touched[pad] = touched

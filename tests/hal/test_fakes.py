@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import os
+import sys
+import threading
+
 import numpy as np
 import pytest
 
-from hal_fakes import FakeCamera, FakeEyes, FakeServos, FakeSpeaker, FakeTablet, FakeTouchSensors
+from hal_fakes import FakeCamera, FakeEyes, FakeLeds, FakeServos, FakeSpeaker, FakeTablet, FakeTouchSensors
 from hal_fakes.servos import FakeServoParams
 from mini_hw import (
     DeviceDisconnectedError,
@@ -175,3 +179,131 @@ def test_wait_until_still_uses_the_clock_and_times_out(clock: SimulatedClock) ->
         servos.wait_until_still(timeout=10.0)
         assert servos.positions()["base"] == pytest.approx(60.0)
         assert clock.now() == pytest.approx(6.0, abs=0.05)
+
+
+# -- strictness: the fakes refuse what the real drivers refuse, through the interface ------------
+
+
+def test_the_issue_examples_are_refused_as_the_real_drivers_refuse_them(clock: SimulatedClock) -> None:
+    from mini_hw import InvalidArgumentTypeError
+    from mini_hw.devices import TextContent
+
+    with FakeLeds(clock=clock) as leds:
+        for colour in ("red", "#ff0000"):
+            with pytest.raises(InvalidArgumentTypeError, match="heart colour must be an RGB colour"):
+                leds.set_heart(colour)  # type: ignore[arg-type]
+        assert leds.state().heart == RGB(0, 0, 0) and leds.commands.filter("set_heart") == []
+    with FakeTablet(clock=clock) as tablet:
+        with pytest.raises(InvalidArgumentTypeError, match="TextContent.text must be a string, got int 123"):
+            tablet.show(TextContent(123))  # type: ignore[arg-type]
+        assert tablet.content_id == 0 and tablet.history == []
+    with FakeSpeaker(clock=clock) as speaker:
+        with pytest.raises(InvalidCommandError, match="unknown language 'fr'"):
+            speaker.say("Bonjour", "fr")
+        with pytest.raises(InvalidCommandError, match="unknown sound 'purr' \\(known: 'snore'\\)"):
+            speaker.play("purr")
+        assert speaker.said == [] and speaker.played == []
+
+
+def test_fake_speaker_capabilities_are_configurable(clock: SimulatedClock) -> None:
+    from hal_fakes.speaker import FakeSpeakerParams
+
+    params = FakeSpeakerParams(languages=("en", "fr"), sound_durations={"purr": 1.0, "snore": 3.0})
+    with FakeSpeaker(params, clock=clock) as speaker:
+        assert (speaker.info.languages, speaker.info.default_language) == (("en", "fr"), "en")
+        assert speaker.info.sounds == ("purr", "snore")
+        speaker.say("Bonjour", "fr")
+        speaker.play("purr")
+        assert speaker.is_busy
+        clock.advance(1.0)
+        assert not speaker.is_busy
+        with pytest.raises(InvalidCommandError, match="unknown language 'es'"):
+            speaker.say("hola", "es")
+
+
+def test_fake_tablet_without_video_refuses_videos(clock: SimulatedClock) -> None:
+    from hal_fakes.tablet import FakeTabletParams
+    from mini_hw import NotSupportedError
+
+    params = FakeTabletParams(media_types={"image": (".png",)}, max_options=2)
+    with FakeTablet(params, clock=clock) as tablet:
+        assert tablet.info.media_kinds == ("image",)
+        with pytest.raises(NotSupportedError, match="this tablet shows no videos"):
+            tablet.show_video("intro.mp4")
+        with pytest.raises(InvalidCommandError, match="shows images of the types .png"):
+            tablet.show_image("cat.jpg")
+        with pytest.raises(InvalidCommandError, match="at most 2 fit"):
+            tablet.show_menu("Pick", ["a", "b", "c"])
+        assert tablet.show_image("cat.png") == 1
+    with pytest.raises(ValueError, match="unknown media kinds"):
+        FakeTabletParams(media_types={"hologram": (".holo",)})
+
+
+def test_fake_injection_methods_refuse_bad_arguments(clock: SimulatedClock) -> None:
+    from mini_hw import InvalidArgumentTypeError
+
+    with FakeTouchSensors(clock=clock) as touch, pytest.raises(InvalidArgumentTypeError):
+        touch.touch(["head"])  # type: ignore[arg-type]
+    with FakeTablet(clock=clock) as tablet:
+        tablet.show_menu("Pick", ["a", "b"])
+        with pytest.raises(InvalidArgumentTypeError):
+            tablet.choose(True)
+        with pytest.raises(InvalidCommandError):
+            tablet.touch_at(float("nan"), 0.5)
+        with pytest.raises(InvalidArgumentTypeError):
+            tablet.touch_at("0.5", 0.5)  # type: ignore[arg-type]
+        assert tablet.poll_events() == []
+
+
+class _OverlapDetectingLeds(FakeLeds):
+    """Fake LEDs whose hooks notice when two of them run at the same time."""
+
+    def __init__(self) -> None:
+        super().__init__(clock=SimulatedClock())
+        self.inside = 0
+        self.overlaps = 0
+        self.guard = threading.Lock()
+
+    def _hook(self) -> None:
+        with self.guard:
+            self.inside += 1
+            self.overlaps += self.inside > 1
+        os.sched_yield()  # hand the CPU to the other writers while "talking to the board"
+        with self.guard:
+            self.inside -= 1
+
+    def _set_heart(self, color: RGB, bpm: float) -> None:
+        self._hook()
+        super()._set_heart(color, bpm)
+
+    def _set_mouth(self, level: int, color: RGB) -> None:
+        self._hook()
+        super()._set_mouth(level, color)
+
+
+def test_leds_interface_serialises_every_driver_and_keeps_state_and_hardware_equal() -> None:
+    """The speaker's mouth worker and a behaviour write at once: the lock is in the interface, so
+    no driver hook ever runs concurrently with another and the state is what the hardware got."""
+    leds = _OverlapDetectingLeds()
+    leds.open()
+    reds = [RGB(i, 0, 0) for i in range(200)]
+    mouth = threading.Thread(target=lambda: [leds.set_mouth(i % 9) for i in range(200)])
+    heart = threading.Thread(target=lambda: [leds.set_heart(c, 60.0) for c in reds])
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)  # switch threads as often as possible
+    try:
+        mouth.start()
+        heart.start()
+        mouth.join(timeout=60)
+        heart.join(timeout=60)
+    finally:
+        sys.setswitchinterval(old)
+    assert not mouth.is_alive() and not heart.is_alive()
+    assert leds.overlaps == 0
+    state = leds.state()
+    last_mouth, last_heart = leds.commands.last("set_mouth"), leds.commands.last("set_heart")
+    assert last_mouth is not None and last_heart is not None
+    assert (
+        (state.mouth_level, state.heart) == (last_mouth.args["level"], last_heart.args["color"]) == (199 % 9, reds[-1])
+    )
+    leds.close()
