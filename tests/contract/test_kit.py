@@ -3,6 +3,11 @@ bad input, raises another HAL error than the interface's, or crashes on an edge 
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import pytest
 
 pytest_plugins = ["pytester"]
@@ -53,3 +58,19 @@ def test_the_fakes_pass_the_same_contract(pytester: pytest.Pytester) -> None:
     pytester.makepyfile(test_fine=BROKEN_LEDS.replace("return CarelessLeds(", "return FakeLeds("))
     result = pytester.runpytest("-p", "no:cacheprovider", "-k", "bad_inputs or edge_inputs")
     result.assert_outcomes(passed=2)
+
+
+def test_the_kit_is_installed_and_needs_no_upper_layer(tmp_path: Path) -> None:
+    """Driver authors import it from the installed package, outside this repository; it loads
+    no driver, fake or DMS module."""
+    code = (
+        "import sys, mini_hw.testing.contract as c; "
+        "print(c.LedsContract.__module__); "
+        "print(sorted({m.split('.')[0] for m in sys.modules} & {'drivers', 'hal_fakes', 'dms', 'tests'}))"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    result = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60, check=False
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split("\n")[:2] == ["mini_hw.testing.actuator_contracts", "[]"]
