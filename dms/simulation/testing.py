@@ -87,11 +87,11 @@ class LoopMachine(RuleBasedStateMachine):
         content = self.robot.tablet.current
         if isinstance(content, QuestionContent):
             with contextlib.suppress(HalError):  # a faulty tablet: the answer is lost
-                self.robot.tablet.choose(content.correct or 0)  # type: ignore[attr-defined]
+                self.robot.tablet.choose(content.correct or 0)
 
     @rule()
     def user_touches(self) -> None:
-        self.robot.touch.tap("head")  # type: ignore[attr-defined]
+        self.robot.touch.tap("head")
 
     @rule(device=st.sampled_from(["eyes", "speaker", "tablet", "servos", "leds", "touch", "voice"]),
           kind=st.sampled_from(["timeout", "disconnect", "frozen", "none"]))  # fmt: skip
