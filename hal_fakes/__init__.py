@@ -3,7 +3,10 @@
 Every fake keeps a :class:`~hal_fakes.recorder.CommandLog` of what it was told (``.commands``),
 offers injection methods for what the world does (touches, speech, frames, tablet choices), and
 fault injection (``inject_fault("timeout" | "disconnect" | "frozen")``) that makes it raise the
-errors a real driver raises. No state lives at class or module level.
+errors a real driver raises. No state lives at class or module level. Every argument is checked
+by the HAL interface before a fake sees it, so a fake refuses exactly what a real driver refuses.
+:class:`FakeRobot` (from :func:`fake_robot`, and the pytest plugin's ``fake_robot`` fixture) is a
+robot typed with the fake classes.
 """
 
 from hal_fakes.camera import FakeCamera

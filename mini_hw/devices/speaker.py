@@ -6,7 +6,7 @@ import abc
 from dataclasses import dataclass
 
 from mini_hw.device import Device
-from mini_hw.devices.checks import check_choice, check_text
+from mini_hw.devices.checks import check_choice, check_text, type_error
 from mini_hw.devices.leds import Leds
 
 DEFAULT_LANGUAGES: tuple[str, ...] = ("es", "en")
@@ -47,6 +47,8 @@ class Speaker(Device):
         """Give the speaker the LEDs whose mouth shows the loudness of what it says (the paper's
         vu-meter mouth); ``None`` detaches. Drivers that cannot follow loudness ignore it.
         :class:`~mini_hw.robot.Robot` attaches its LEDs when it is built."""
+        if leds is not None and not isinstance(leds, Leds):
+            raise type_error(self.name, "the mouth", "a Leds device or None", leds)
         self._mouth_leds = leds
 
     @property

@@ -247,6 +247,7 @@ SPEAKER_BAD_INPUTS = (
     BadInput("play('')", lambda d: d.play(""), VALUE),
     BadInput("play(None)", lambda d: d.play(None), TYPE),
     BadInput("play(b'snore')", lambda d: d.play(b"snore"), TYPE),
+    BadInput("attach_mouth('leds')", lambda d: d.attach_mouth("leds"), TYPE),
 )
 SPEAKER_EDGE_INPUTS = (
     EdgeInput("say(default language)", lambda d: d.say("hola", d.info.default_language)),
