@@ -80,5 +80,6 @@ class FakeEyes(FakeDevice, Eyes):
 
     def framebuffer(self, eye: EyeSide) -> npt.NDArray[np.uint8]:
         """A copy of what ``eye`` shows now: (128, 128, 3) RGB uint8."""
+        (side,) = self._sides(eye, allow_both=False)
         self._require_open()
-        return self._framebuffers[eye].copy()
+        return self._framebuffers[side].copy()

@@ -244,6 +244,8 @@ def test_fake_injection_methods_refuse_bad_arguments(clock: SimulatedClock) -> N
 
     with FakeTouchSensors(clock=clock) as touch, pytest.raises(InvalidArgumentTypeError):
         touch.touch(["head"])  # type: ignore[arg-type]
+    with FakeEyes(clock=clock) as eyes, pytest.raises(InvalidCommandError, match="eye must be 'left' or 'right'"):
+        eyes.framebuffer("middle")  # type: ignore[arg-type]
     with FakeTablet(clock=clock) as tablet:
         tablet.show_menu("Pick", ["a", "b"])
         with pytest.raises(InvalidArgumentTypeError):

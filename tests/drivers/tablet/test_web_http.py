@@ -24,6 +24,7 @@ from mini_hw.devices.tablet import TabletEventKind
 from mini_hw.errors import DeviceClosedError, DeviceInitError, DeviceOperationError, InvalidCommandError
 from mini_hw.params import ParamError, build_params
 from mini_hw.registry import load_driver
+from mini_hw.testing.contract import TabletContract
 
 
 @pytest.fixture
@@ -548,3 +549,30 @@ def test_non_text_content_is_refused(tablet: WebTablet, call: Any) -> None:
     with pytest.raises(InvalidCommandError, match="must be"):
         call(tablet)
     assert tablet.content_id == 0 and content(tablet)["kind"] == "blank"
+
+
+# -- the contract suite over plain HTTP (no browser needed) -------------------------------------
+class HttpClientWebTablet(WebTablet):
+    """A WebTablet whose open() also loads its page once, as the kiosk browser would, so it is
+    healthy (a browser counts as connected for ``connected_timeout_s`` after a request)."""
+
+    def _open(self) -> None:
+        super()._open()
+        status, _, _ = get(self, "/")
+        assert status == 200
+
+
+class TestWebTabletContractOverHttp(TabletContract):
+    @pytest.fixture(autouse=True)
+    def _setup(self, media_dir: Path) -> None:
+        self.media_dir = media_dir
+
+    def make_device(self) -> HttpClientWebTablet:
+        return HttpClientWebTablet(WebTabletParams(port=0, media_dir=str(self.media_dir)), clock=SimulatedClock())
+
+    def choose(self, device: Any, index: int) -> None:
+        status, answer = post(device, "/api/choice", {"content_id": device.content_id, "choice": index})
+        assert status == 200, answer
+
+    def wait_for_events(self, device: Any) -> None:
+        """The POST is answered after its event is queued: nothing to wait for."""
