@@ -23,7 +23,7 @@ from mini_hw.devices.servos import (
     Servos,
     plan_move,
 )
-from mini_hw.devices.speaker import Speaker
+from mini_hw.devices.speaker import Speaker, SpeakerInfo
 from mini_hw.devices.tablet import (
     ImageContent,
     MenuContent,
@@ -32,6 +32,7 @@ from mini_hw.devices.tablet import (
     TabletContent,
     TabletEvent,
     TabletEventKind,
+    TabletInfo,
     TextContent,
     VideoContent,
 )
@@ -82,10 +83,12 @@ __all__ = [
     "Servos",
     "Shape",
     "Speaker",
+    "SpeakerInfo",
     "Tablet",
     "TabletContent",
     "TabletEvent",
     "TabletEventKind",
+    "TabletInfo",
     "TextContent",
     "TouchEvent",
     "TouchParams",
