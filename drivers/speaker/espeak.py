@@ -46,6 +46,10 @@ from mini_hw.devices.speaker import Speaker, SpeakerInfo
 from mini_hw.errors import DeviceInitError, DeviceOperationError, HalError, InvalidCommandError
 from mini_hw.worker import BackgroundWorker
 
+BUILTIN_SOUNDS: dict[str, Path] = {"snore": Path(__file__).parent / "data" / "snore.wav"}
+"""Sounds every espeak speaker has, shipped with the package (``data/SOURCE.txt``): the DMS's Sleep
+behaviour plays ``snore``. A configured sound of the same name replaces the built-in one."""
+
 SOUND_SUFFIXES = (".wav", ".ogg", ".oga", ".flac", ".mp3", ".opus")
 """Files of ``sounds_dir`` with these extensions are sounds ``play()`` knows by their file name."""
 
@@ -157,7 +161,7 @@ class EspeakSpeaker(Speaker):
         self.history: deque[tuple[float, str, str]] = deque(maxlen=1000)
         """(clock time, "say"|"play", text or file) of the last 1000 requests that started playing."""
         p = self.params
-        self._info = SpeakerInfo(tuple(sorted(p.voices)), p.language, tuple(sorted(p.sounds)))
+        self._info = SpeakerInfo(tuple(sorted(p.voices)), p.language, tuple(sorted(self._named_sounds())))
 
     @property
     def info(self) -> SpeakerInfo:
@@ -242,7 +246,11 @@ class EspeakSpeaker(Speaker):
             except InvalidCommandError as exc:
                 raise DeviceInitError(self.name, exc.message) from None
         files = {f.name for f in folder.iterdir() if f.suffix.lower() in SOUND_SUFFIXES and f.is_file()}
-        return tuple(sorted(files | set(self.params.sounds)))
+        return tuple(sorted(files | set(self._named_sounds())))
+
+    def _named_sounds(self) -> dict[str, str]:
+        """Sound name -> file: the built-in sounds, then the configured ones (which win)."""
+        return {**{k: str(v) for k, v in BUILTIN_SOUNDS.items()}, **self.params.sounds}
 
     def _check_device(self) -> None:
         assert self._tmp is not None
@@ -299,12 +307,12 @@ class EspeakSpeaker(Speaker):
 
     def resolve_sound(self, sound: str) -> Path:
         """The file of a named sound or a path; raises :class:`InvalidCommandError` if none exists."""
-        name = self.params.sounds.get(sound, sound)
+        name = self._named_sounds().get(sound, sound)
         path = Path(name)
         if not path.is_absolute():
             path = Path(self.params.sounds_dir) / path
         if not path.is_file():
-            known = ", ".join(sorted(self.params.sounds)) or "none configured"
+            known = ", ".join(sorted(self._named_sounds()))
             raise InvalidCommandError(
                 self.name, f"unknown sound {sound!r}: no file {str(path)!r} (named sounds: {known})"
             )

@@ -178,6 +178,18 @@ def test_play_named_sound_and_unknown_sound(make: Callable[..., EspeakSpeaker], 
         dev.play("purr")
 
 
+def test_the_builtin_snore_plays_with_no_sound_configured(make: Callable[..., EspeakSpeaker], tmp_path: Path) -> None:
+    """The DMS's Sleep behaviour plays "snore": a robot config with no sounds must still have it."""
+    from drivers.speaker.espeak import BUILTIN_SOUNDS
+
+    out = tmp_path / "heard.wav"
+    dev = make(player=copy_player(out), sounds_dir=str(tmp_path))
+    assert "snore" in dev.info.sounds
+    dev.play("snore")
+    wait_until(lambda: not dev.is_busy)
+    assert out.read_bytes() == BUILTIN_SOUNDS["snore"].read_bytes()
+
+
 def test_a_failing_player_is_a_fault_not_a_crash(make: Callable[..., EspeakSpeaker]) -> None:
     dev = make(player=["sh", "-c", "echo 'device busy' >&2; exit 3", "{file}"])
     dev.say("hola")
