@@ -21,7 +21,7 @@ import random
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
-from dms.params import ACTION_NAMES, POSITION_NAMES, LearningParams
+from dms.params import POSITION_NAMES, LearningParams
 
 StateKey = tuple[str, str]
 """(dominant motivation, user position)."""
@@ -203,7 +203,8 @@ class Learner:
 
 def policy_table_text(policy: Mapping[str, Mapping[str, str]]) -> str:
     """A fixed-width table: one row per motivation, one column per user position."""
-    width = max(len(a) for a in (*ACTION_NAMES, *POSITION_NAMES)) + 2
+    actions = [a for row in policy.values() for a in row.values()]
+    width = max(len(a) for a in (*actions, *POSITION_NAMES)) + 2
     lines = ["motivation".ljust(12) + "".join(p.ljust(width) for p in POSITION_NAMES)]
     for m, row in policy.items():
         lines.append(m.ljust(12) + "".join(row.get(p, "-").ljust(width) for p in POSITION_NAMES))

@@ -1,18 +1,25 @@
 """The decision loop: HAL in, behaviours out, one tick at a time (Figure 1 of the paper).
 
-Each tick the loop
+Each :meth:`DmsLoop.tick` follows the figure:
 
-1. reads the HAL: touch and voice-activity events, and the user's position from a
+1. **read the user**: touch and voice-activity events from the HAL, and the user's position from a
    :class:`~dms.user_position.UserPositionSource` (the camera detector on the robot, the oracle of
    the simulated world in simulations);
-2. integrates the drives over the time since the last tick, with the running behaviour's effect
+2. **update the drives** over the time since the last tick, with the running behaviour's effect
    (Sleep lowers Rest);
-3. ticks the running behaviour; when it ends, applies its completion effect (a finished game
-   satiates Interaction), computes the reward (the change of wellbeing since the action was
-   chosen) and updates the Q-table of the current user;
-4. computes the motivations and the dominant one, and when the robot is free and a motivation is
-   dominant, chooses the next action with Boltzmann selection and starts its behaviour;
-5. returns a :class:`Tick` record (what the trace writes).
+3. **run the behaviour** chosen at the last decision; when it ends, apply its completion effect (a
+   finished game satiates Interaction) and **learn from that decision**: the reward is the change
+   of wellbeing since it was taken, and the Q-table of the current user is updated;
+4. compute the **motivations and the dominant one** (a change into sitting / standing up also
+   ends the running behaviour: a decision point);
+5. when the robot is free and a motivation is dominant, **decide** the next action (the
+   :class:`~dms.decisions.Decider`: Boltzmann selection on the Q-table) and start its behaviour;
+6. return a :class:`Tick` record (what the trace writes).
+
+The research variants live in small strategy objects (:mod:`dms.decisions`): who decides
+(Boltzmann, or an outside learner through :attr:`DmsLoop.pending` / :meth:`DmsLoop.act`), and what
+time without a dominant motivation teaches (``[dms.learning] no_dominant``). The actions come from
+the behaviour registry (:mod:`dms.behaviours`).
 
 Nothing waits: :meth:`DmsLoop.tick` does one step and returns, :meth:`DmsLoop.run` paces ticks
 with the injected clock. The same object runs on the fakes or on real drivers from a config. A
@@ -28,14 +35,26 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from dms.behaviours import AttractAttention, Behaviour, Context, PlayGame, Sleep, Status
-from dms.learning import IDLE, NO_MOTIVATION, Learner
+from dms.behaviours import Behaviour, Context, Status
+from dms.decisions import (
+    NO_DOMINANT_STRATEGIES,
+    BoltzmannDecider,
+    Decider,
+    Decision,
+    DecisionHook,
+    ExternalDecider,
+    OpenDecision,
+)
+from dms.learning import IDLE, Learner
 from dms.model import Drive
+from dms.pacing import tick_times
 from dms.params import DmsParams, PhaseParams
 from dms.policy import DEFAULT_USER, PolicyBook, UserLearning
 from dms.user_position import UserPosition, UserPositionSource
 from mini_hw.errors import HalError
 from mini_hw.robot import Robot
+
+__all__ = ["Decision", "DecisionHook", "DmsLoop", "Tick"]
 
 log = logging.getLogger(__name__)
 """Decisions at DEBUG, absorbed device errors at WARNING."""
@@ -74,24 +93,21 @@ class Tick:
 
 
 @dataclass(frozen=True)
-class Decision:
-    """One finished action and what it taught: the Q-learning transition."""
+class _UserInput:
+    """What the loop read of the user in one tick."""
 
-    user_id: str
-    t_start: float
-    t_end: float
-    state: tuple[str, str]
-    action: str
-    reward: float
-    next_state: tuple[str | None, str]
-    completed: bool
-    reason: str
-    phase: str
-    q_after: float | None
-    """The new Q value (None when the phase does not learn)."""
+    touched: bool
+    speech: bool
+    position: UserPosition
+    moved: bool
+    """The position changed since the previous tick."""
 
+    @property
+    def present(self) -> bool:
+        return self.position is not UserPosition.ABSENT
 
-DecisionHook = Callable[[Decision], None]
+    def context(self, robot: Robot, now: float, rested: bool = False) -> Context:
+        return Context(robot, now, self.position, self.touched, self.speech, rested)
 
 
 class DmsLoop:
@@ -100,7 +116,8 @@ class DmsLoop:
     ``policies`` holds the Q-table and phase progress of each user; :attr:`user_id` selects whose
     (set it when the robot recognises someone else). ``advance_schedule``: count the loop's time
     toward the phases of the current user (the paper's experiment); when False the phase is fixed
-    with :meth:`set_phase`.
+    with :meth:`set_phase`. ``decider`` chooses the actions (default: Boltzmann selection on the
+    Q-table); ``external_decisions=True`` is the :class:`~dms.decisions.ExternalDecider`.
     """
 
     def __init__(
@@ -115,6 +132,7 @@ class DmsLoop:
         advance_schedule: bool = True,
         on_decision: DecisionHook | None = None,
         external_decisions: bool = False,
+        decider: Decider | None = None,
     ) -> None:
         self.robot = robot
         self.clock = robot.clock
@@ -126,13 +144,12 @@ class DmsLoop:
         self.on_decision = on_decision
         p = self.params
         self.drives = [Drive(d, self.clock.now()) for d in p.drives]
-        self._names = tuple(d.name for d in p.drives)
         self._motivation_names = p.motivations
         self._levels = tuple(d.activation_level for d in p.drives)
         self._stimuli = tuple(d.stimulus for d in p.drives)
         self._when = tuple(d.stimulus_when for d in p.drives)
-        self._lowered_by = tuple(d.lowered_by for d in p.drives)
-        self._reset_by = tuple(d.reset_by for d in p.drives)
+        self._lowered_by = tuple(p.lowered_by(i) for i in range(len(p.drives)))
+        self._satiated_by = tuple(p.satiated_by(i) for i in range(len(p.drives)))
         self._ideal = p.wellbeing_ideal
         self._fixed_phase: PhaseParams | None = None
         self._interrupt_dominant = p.interrupt_on_dominant_change
@@ -141,18 +158,15 @@ class DmsLoop:
         self.position = UserPosition.ABSENT
         self.dominant: str | None = None
         self._last_t: float | None = None
-        self._decision_state: tuple[str, str] | None = None
-        self._decision_wb = 0.0
-        self._decision_t = 0.0
-        self._idle = False
-        self._wait_action: str | None = None
-        """With ``no_dominant = "wait"``: the action whose transition waits for the next decision."""
-        self._wait_info: tuple[bool, str] = (False, "")
+        self._open: OpenDecision | None = None
+        """The decision whose behaviour runs (None: it teaches nothing)."""
+        self._no_dominant = NO_DOMINANT_STRATEGIES[p.learning.no_dominant]()
         self._learning: UserLearning = self.policies.get(user_id)
         self._learner = Learner(self._learning.table, self.rng)
-        self.external_decisions = external_decisions
+        self.external_decisions = external_decisions or isinstance(decider, ExternalDecider)
         """When True the loop does not choose: it sets :attr:`pending` and waits for :meth:`act`
         (how the Gymnasium-style environment hands decisions to another learner)."""
+        self.decider: Decider = decider or (ExternalDecider() if external_decisions else BoltzmannDecider())
         self.pending: tuple[str, UserPosition] | None = None
         self.faults: deque[HalError] = deque(maxlen=100)
         """The most recent device errors the loop absorbed."""
@@ -170,9 +184,8 @@ class DmsLoop:
             return
         self._learning = self.policies.get(user_id)
         self._learner = Learner(self._learning.table, self.rng)
-        self._decision_state = None  # an action chosen for someone else teaches this user nothing
-        self._idle = False
-        self._wait_action = None
+        self._open = None  # an action chosen for someone else teaches this user nothing
+        self._no_dominant.reset()
 
     @property
     def learning(self) -> UserLearning:
@@ -188,85 +201,23 @@ class DmsLoop:
 
     # -- the loop ----------------------------------------------------------------------------
     def tick(self) -> Tick:
-        """One step of the loop at the clock's current time."""
-        robot = self.robot
+        """One step of the loop at the clock's current time (Figure 1; the module docstring)."""
         now = self.clock.now()
         dt = 0.0 if self._last_t is None else now - self._last_t
         self._last_t = now
-        touched, speech = self._read_events()
-        try:
-            position = self.source.read_position(now)
-        except HalError as exc:  # perception's device failed: keep the last known position
-            self._absorb(exc)
-            position = self.position
-        previous_position = self.position
-        self.position = position
-        user_present = position is not UserPosition.ABSENT
-
-        behaviour = self.behaviour
-        lowering_action = behaviour.action if (behaviour is not None and behaviour.lowering) else None
-        values = []
-        for drive, lowered_by in zip(self.drives, self._lowered_by, strict=True):
-            values.append(drive.advance(now, dt, lowering_action is not None and lowered_by == lowering_action))
-        if self.advance_schedule and self._fixed_phase is None and dt > 0:
-            self._learning.schedule.advance(dt)
-
-        if behaviour is not None:
-            rested = all(v == 0.0 for v, lb in zip(values, self._lowered_by, strict=True) if lb == behaviour.action)
-            ctx = Context(robot, now, position, touched, speech, rested)
-            try:
-                status = behaviour.tick(ctx)
-            except HalError as exc:
-                self._absorb(exc)
-                behaviour.reason = f"device error: {exc}"
-                status = Status.ABORTED
-            if status is not Status.RUNNING:
-                self._end_behaviour(ctx, values)
-
-        motivations, dominant = self._motivate(values, user_present)
-        state = self._decision_state
-        if (
-            self.behaviour is not None
-            and state is not None
-            and (
-                (self._interrupt_dominant and dominant != state[0])
-                # A change into sitting / standing up since the previous tick (not since the
-                # decision: a second "standing up" during the same action is a change too).
-                or (position is not previous_position and position.value in self._interrupt_positions)
-            )
-        ):
+        user = self._read_user(now)
+        values = self._update_drives(now, dt)
+        self._run_behaviour(now, user, values)
+        motivations, dominant = self._motivate(values, user.present)
+        if self._state_changed(dominant, user):
+            assert self.behaviour is not None
             self.behaviour.reason = "the state changed"
-            self._end_behaviour(Context(robot, now, position, touched, speech), values)
-            motivations, dominant = self._motivate(values, user_present)
+            self._end_behaviour(user.context(self.robot, now), values)
+            motivations, dominant = self._motivate(values, user.present)
         self.dominant = dominant
-
         if self.behaviour is None:
-            if dominant is not None:
-                if self._idle:
-                    self._end_idle(now, dominant, position, values)
-                if self.external_decisions:
-                    self.pending = (dominant, position)
-                else:
-                    self._decide(now, dominant, position, touched, speech, values)
-            elif self.pending is not None:
-                self.pending = None
-            elif not self._idle and self._learning.table.learns_idle:
-                self._idle = True
-                self._decision_state = (NO_MOTIVATION, position.value)
-                self._decision_wb = self._ideal - sum(values)
-                self._decision_t = now
-
-        behaviour = self.behaviour
-        return Tick(
-            now,
-            self.phase.name,
-            tuple(d.value for d in self.drives),
-            motivations,
-            dominant,
-            position,
-            behaviour.action if behaviour is not None else None,
-            100.0 * (self._ideal - sum(d.value for d in self.drives)) / self._ideal,
-        )
+            self._when_free(now, dominant, user, values)
+        return self._record(now, motivations, dominant)
 
     def sync(self) -> None:
         """Account the time since the last tick (drives and schedule) without deciding anything:
@@ -276,30 +227,19 @@ class DmsLoop:
             return
         dt = now - self._last_t
         self._last_t = now
-        behaviour = self.behaviour
-        lowering_action = behaviour.action if (behaviour is not None and behaviour.lowering) else None
-        for drive, lowered_by in zip(self.drives, self._lowered_by, strict=True):
-            drive.advance(now, dt, lowering_action is not None and lowered_by == lowering_action)
-        if self.advance_schedule and self._fixed_phase is None:
-            self._learning.schedule.advance(dt)
+        self._update_drives(now, dt)
 
     def run(self, duration_s: float, on_tick: Callable[[Tick], None] | None = None) -> None:
         """Tick every ``tick_s`` for ``duration_s`` of clock time (wall time on the robot)."""
-        until = self.clock.now() + duration_s
-        period = self.params.tick_s
-        next_t = self.clock.now()
-        while self.clock.now() < until:
+        for _ in tick_times(self.clock, self.params.tick_s, duration_s):
             record = self.tick()
             if on_tick is not None:
                 on_tick(record)
-            next_t += period
-            self.clock.sleep(max(0.0, next_t - self.clock.now()))
 
     def stop(self) -> None:
         """Stop the running behaviour (it teaches nothing) and leave the robot in its neutral look."""
-        self._idle = False
-        self._wait_action = None
-        self._decision_state = None
+        self._no_dominant.reset()
+        self._open = None
         behaviour = self.behaviour
         if behaviour is None:
             return
@@ -308,6 +248,98 @@ class DmsLoop:
             behaviour.stop(Context(self.robot, self.clock.now(), self.position))
         except HalError as exc:
             self._absorb(exc)
+
+    def act(self, action: str) -> None:
+        """Start ``action`` for the pending decision (with ``external_decisions``)."""
+        if self.pending is None:
+            raise RuntimeError("no decision is pending (tick until loop.pending is set)")
+        dominant, position = self.pending
+        allowed = self._learning.table.allowed(dominant, position.value)
+        if action not in allowed:
+            raise ValueError(
+                f"{action!r} is not allowed when the user is {position.value} (allowed: {', '.join(allowed)})"
+            )
+        self.pending = None
+        values = [d.value for d in self.drives]
+        self._start(self.clock.now(), dominant, _UserInput(False, False, position, False), values, action)
+
+    # -- the steps of a tick -----------------------------------------------------------------
+    def _read_user(self, now: float) -> _UserInput:
+        touched, speech = self._read_events()
+        try:
+            position = self.source.read_position(now)
+        except HalError as exc:  # perception's device failed: keep the last known position
+            self._absorb(exc)
+            position = self.position
+        moved = position is not self.position
+        self.position = position
+        return _UserInput(touched, speech, position, moved)
+
+    def _update_drives(self, now: float, dt: float) -> list[float]:
+        behaviour = self.behaviour
+        lowering = behaviour.action if (behaviour is not None and behaviour.lowering) else None
+        values = [
+            drive.advance(now, dt, lowering is not None and lowering in lowered_by)
+            for drive, lowered_by in zip(self.drives, self._lowered_by, strict=True)
+        ]
+        if self.advance_schedule and self._fixed_phase is None and dt > 0:
+            self._learning.schedule.advance(dt)
+        return values
+
+    def _run_behaviour(self, now: float, user: _UserInput, values: list[float]) -> None:
+        behaviour = self.behaviour
+        if behaviour is None:
+            return
+        rested = all(v == 0.0 for v, lb in zip(values, self._lowered_by, strict=True) if behaviour.action in lb)
+        ctx = user.context(self.robot, now, rested)
+        try:
+            status = behaviour.tick(ctx)
+        except HalError as exc:
+            self._absorb(exc)
+            behaviour.reason = f"device error: {exc}"
+            status = Status.ABORTED
+        if status is not Status.RUNNING:
+            self._end_behaviour(ctx, values)
+
+    def _state_changed(self, dominant: str | None, user: _UserInput) -> bool:
+        """Whether the running behaviour ends because the state changed (a decision point)."""
+        opened = self._open
+        if self.behaviour is None or opened is None:
+            return False
+        # A change into sitting / standing up since the previous tick (not since the decision: a
+        # second "standing up" during the same action is a change too).
+        return (self._interrupt_dominant and dominant != opened.state[0]) or (
+            user.moved and user.position.value in self._interrupt_positions
+        )
+
+    def _when_free(self, now: float, dominant: str | None, user: _UserInput, values: list[float]) -> None:
+        if dominant is not None:
+            settled = self._no_dominant.settle()
+            if settled is not None:
+                next_state = (dominant, user.position.value)
+                self._learn(settled.opened, now, values, next_state, settled.completed, settled.reason)
+            action = self.decider.choose((dominant, user.position.value), self._learner, self.phase.temperature)
+            if action is None:
+                self.pending = (dominant, user.position)
+            else:
+                self._start(now, dominant, user, values, action)
+        elif self.pending is not None:
+            self.pending = None  # the pending decision's motivation is gone
+        else:
+            self._no_dominant.free(now, user.position, self._ideal - sum(values))
+
+    def _record(self, now: float, motivations: tuple[float, ...], dominant: str | None) -> Tick:
+        behaviour = self.behaviour
+        return Tick(
+            now,
+            self.phase.name,
+            tuple(d.value for d in self.drives),
+            motivations,
+            dominant,
+            self.position,
+            behaviour.action if behaviour is not None else None,
+            100.0 * (self._ideal - sum(d.value for d in self.drives)) / self._ideal,
+        )
 
     # -- internals ---------------------------------------------------------------------------
     def _motivate(self, values: list[float], user_present: bool) -> tuple[tuple[float, ...], str | None]:
@@ -348,82 +380,18 @@ class DmsLoop:
         self.faults.append(exc)
         log.warning("device error absorbed by the decision loop: %s", exc)
 
-    def _make(self, action: str) -> Behaviour:
-        b = self.params.behaviours
-        if action == "play_game":
-            return PlayGame(b.play_game, self.rng)
-        if action == "attract_attention":
-            return AttractAttention(b.attract_attention, self.rng)
-        if action == "sleep":
-            return Sleep(b.sleep)
-        raise ValueError(f"unknown action {action!r}")
-
-    def act(self, action: str) -> None:
-        """Start ``action`` for the pending decision (with ``external_decisions``)."""
-        if self.pending is None:
-            raise RuntimeError("no decision is pending (tick until loop.pending is set)")
-        dominant, position = self.pending
-        allowed = self._learning.table.allowed(dominant, position.value)
-        if action not in allowed:
-            raise ValueError(
-                f"{action!r} is not allowed when the user is {position.value} (allowed: {', '.join(allowed)})"
-            )
-        self.pending = None
-        values = [d.value for d in self.drives]
-        self._decide(self.clock.now(), dominant, position, False, False, values, action)
-
-    def _decide(
-        self,
-        now: float,
-        dominant: str,
-        position: UserPosition,
-        touched: bool,
-        speech: bool,
-        values: list[float],
-        action: str | None = None,
-    ) -> None:
-        if action is None:
-            action = self._learner.choose(dominant, position.value, self.phase.temperature)
-        behaviour = self._make(action)
-        ctx = Context(self.robot, now, position, touched, speech)
+    def _start(self, now: float, dominant: str, user: _UserInput, values: list[float], action: str) -> None:
+        behaviours = self.params.behaviours
+        behaviour = behaviours.spec(action).make(behaviours[action], self.rng)
+        ctx = user.context(self.robot, now)
         self.behaviour = behaviour
-        self._decision_state = (dominant, position.value)
-        self._decision_wb = self._ideal - sum(values)
-        self._decision_t = now
+        self._open = OpenDecision((dominant, user.position.value), action, now, self._ideal - sum(values))
         try:
             behaviour.start(ctx)
         except HalError as exc:
             self._absorb(exc)
             behaviour.reason = f"device error at start: {exc}"
             self._end_behaviour(ctx, values)
-
-    def _end_idle(self, now: float, dominant: str, position: UserPosition, values: list[float]) -> None:
-        """A motivation became dominant after a time without one: learn the value of idling."""
-        state = self._decision_state
-        action = self._wait_action if self._wait_action is not None else IDLE
-        completed, reason = self._wait_info if self._wait_action is not None else (True, "")
-        self._idle = False
-        self._wait_action = None
-        self._decision_state = None
-        if state is None:
-            return
-        reward = (self._ideal - sum(values)) - self._decision_wb
-        phase = self.phase
-        q_after: float | None = None
-        if action != IDLE:
-            self._learning.decisions += 1
-        if phase.alpha > 0:
-            q_after = self._learning.table.update(state, action, reward, (dominant, position.value), phase.alpha)
-        if self.on_decision is not None:
-            why = "a motivation became dominant"
-            if action != IDLE:
-                why = f"{reason}; then waited for a dominant motivation"
-            self.on_decision(
-                Decision(
-                    self._learning.user_id, self._decision_t, now, state, action, reward,
-                    (dominant, position.value), completed, why, phase.name, q_after,
-                )
-            )  # fmt: skip
 
     def _end_behaviour(self, ctx: Context, values: list[float]) -> None:
         behaviour = self.behaviour
@@ -434,49 +402,48 @@ class DmsLoop:
         except HalError as exc:
             self._absorb(exc)
         if behaviour.completed:
-            for i, reset_by in enumerate(self._reset_by):
-                if reset_by == behaviour.action:
+            for i, satiated_by in enumerate(self._satiated_by):
+                if behaviour.action in satiated_by:
                     self.drives[i].satiate(ctx.now)
                     values[i] = 0.0
-        state = self._decision_state
-        self._decision_state = None
-        if state is None:
+        opened = self._open
+        self._open = None
+        if opened is None:
             return
-        reward = (self._ideal - sum(values)) - self._decision_wb
         _, next_dominant = self._motivate(values, ctx.position is not UserPosition.ABSENT)
-        if next_dominant is None and self._learning.table.learning.no_dominant == "wait":
-            # No state to bootstrap from: learn it at the next decision (see _end_idle).
-            self._decision_state = state
-            self._idle = True
-            self._wait_action = behaviour.action
-            self._wait_info = (behaviour.completed, behaviour.reason)
-            return
+        if next_dominant is None and self._no_dominant.defer(opened, behaviour.completed, behaviour.reason):
+            return  # no state to bootstrap from: learned at the next decision
         next_state = (next_dominant, ctx.position.value)
-        phase = self.phase
-        q_after: float | None = None
+        self._learn(opened, ctx.now, values, next_state, behaviour.completed, behaviour.reason)
+
+    def _learn(
+        self,
+        opened: OpenDecision,
+        now: float,
+        values: list[float],
+        next_state: tuple[str | None, str],
+        completed: bool,
+        reason: str,
+    ) -> None:
+        """Learn the transition of ``opened`` toward ``next_state`` (reward: the wellbeing change)."""
+        reward = (self._ideal - sum(values)) - opened.wellbeing
         learning = self._learning
-        learning.decisions += 1
+        phase = self.phase
+        if opened.action != IDLE:
+            learning.decisions += 1
+        q_after: float | None = None
         if phase.alpha > 0:
-            q_after = learning.table.update(state, behaviour.action, reward, next_state, phase.alpha)
+            q_after = learning.table.update(opened.state, opened.action, reward, next_state, phase.alpha)
         if log.isEnabledFor(logging.DEBUG):
             log.debug(
                 "t=%.1f user=%s %s in (%s, %s) ended (%s): reward %.2f, next (%s, %s), Q=%s",
-                ctx.now, learning.user_id, behaviour.action, state[0], state[1], behaviour.reason or "done",
+                now, learning.user_id, opened.action, opened.state[0], opened.state[1], reason or "done",
                 reward, next_state[0] or "none", next_state[1], "-" if q_after is None else f"{q_after:.2f}",
             )  # fmt: skip
         if self.on_decision is not None:
             self.on_decision(
                 Decision(
-                    learning.user_id,
-                    self._decision_t,
-                    ctx.now,
-                    state,
-                    behaviour.action,
-                    reward,
-                    next_state,
-                    behaviour.completed,
-                    behaviour.reason,
-                    phase.name,
-                    q_after,
+                    learning.user_id, opened.t, now, opened.state, opened.action, reward, next_state,
+                    completed, reason, phase.name, q_after,
                 )
-            )
+            )  # fmt: skip

@@ -9,20 +9,19 @@ rate, a level or a duration: it reads them from here. Section numbers refer to t
 
 from __future__ import annotations
 
-import math
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
+
+from dms.behaviours import POSITION_NAMES as POSITION_NAMES  # re-exported: the params of the paper's
+from dms.behaviours import AttractParams as AttractParams  # behaviours live with them in dms.behaviours
+from dms.behaviours import BehaviourSpec, action_names, behaviour_specs, default_allowed
+from dms.behaviours import PlayGameParams as PlayGameParams
+from dms.behaviours import SleepParams as SleepParams
+from dms.checks import check_finite as _finite
+from mini_hw.params import ParamError, build_params
 
 StimulusWhen = Literal["user_present", "user_absent", "never"]
-ACTION_NAMES: tuple[str, ...] = ("play_game", "attract_attention", "sleep")
-POSITION_NAMES: tuple[str, ...] = ("absent", "far", "sitting", "near", "standing_up")
-
-
-def _finite(name: str, value: float, *, minimum: float | None = None, strict: bool = False) -> None:
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value}")
-    if minimum is not None and (value <= minimum if strict else value < minimum):
-        raise ValueError(f"{name} must be {'>' if strict else '>='} {minimum}, got {value}")
 
 
 @dataclass(frozen=True)
@@ -31,9 +30,12 @@ class DriveParams:
 
     The drive rises by ``rise_points`` every ``rise_period_s`` (integrated continuously, so
     ``rise_points / rise_period_s`` per second), saturates at ``maximum`` and is 0 at best. While
-    the action named ``lowered_by`` runs, it falls by ``fall_points`` every ``rise_period_s``
-    instead (Sleep for Rest). When the action named ``reset_by`` completes, it is set to 0 (Play
-    game for Interaction). Each time it reaches 0 it stays there ``satisfaction_s`` seconds before
+    an action that lowers it runs, it falls by ``fall_points`` every ``rise_period_s`` instead
+    (Sleep for Rest). When an action that satiates it completes, it is set to 0 (Play game for
+    Interaction). Which actions those are is declared by the behaviours themselves (their
+    :class:`~dms.behaviours.BehaviourSpec`'s ``lowers`` and ``satiates`` name drives);
+    ``lowered_by`` and ``reset_by`` add one more action from the config side (for a drive the
+    config adds). Each time it reaches 0 it stays there ``satisfaction_s`` seconds before
     rising again. Its motivation is ``M = 0`` when ``D < activation_level``, else
     ``M = D + stimulus`` when the stimulus condition holds, ``M = D`` otherwise.
     """
@@ -68,8 +70,10 @@ class DriveParams:
         if self.initial > self.maximum:
             raise ValueError(f"drive {self.name!r} initial {self.initial} is above its maximum {self.maximum}")
         for key, action in (("reset_by", self.reset_by), ("lowered_by", self.lowered_by)):
-            if action is not None and action not in ACTION_NAMES:
-                raise ValueError(f"drive {self.name!r} {key} must be one of {', '.join(ACTION_NAMES)}, got {action!r}")
+            if action is not None and action not in action_names():
+                raise ValueError(
+                    f"drive {self.name!r} {key} must be one of {', '.join(action_names())}, got {action!r}"
+                )
         if self.lowered_by is not None and self.fall_points <= 0:
             raise ValueError(f"drive {self.name!r} is lowered_by {self.lowered_by!r} but its fall_points is 0")
 
@@ -95,8 +99,7 @@ def paper_drives() -> tuple[DriveParams, ...]:
             activation_level=20.0,
             stimulus=5.0,
             stimulus_when="user_present",
-            reset_by="play_game",
-        ),
+        ),  # satiated by play_game (dms/behaviours/play_game.py)
         DriveParams(
             name="rest",
             motivation="relax",
@@ -107,9 +110,8 @@ def paper_drives() -> tuple[DriveParams, ...]:
             activation_level=10.0,
             stimulus=5.0,
             stimulus_when="user_absent",
-            lowered_by="sleep",
             fall_points=2.4,
-        ),
+        ),  # lowered by sleep (dms/behaviours/sleep.py)
     )
 
 
@@ -165,8 +167,8 @@ class InnateValue:
     def __post_init__(self) -> None:
         if self.position != "*" and self.position not in POSITION_NAMES:
             raise ValueError(f"innate value position must be '*' or one of {', '.join(POSITION_NAMES)}")
-        if self.action not in ACTION_NAMES:
-            raise ValueError(f"innate value action must be one of {', '.join(ACTION_NAMES)}, got {self.action!r}")
+        if self.action not in action_names():
+            raise ValueError(f"innate value action must be one of {', '.join(action_names())}, got {self.action!r}")
         _finite("innate value q", self.q)
 
 
@@ -178,16 +180,9 @@ class LearningParams:
     initial_q: float = 0.0
     """All Q values start equal (the robot learns from scratch)."""
     innate: tuple[InnateValue, ...] = ()
-    allowed: dict[str, tuple[str, ...]] = field(
-        default_factory=lambda: {
-            "absent": ("attract_attention", "sleep"),
-            "far": ("attract_attention", "sleep"),
-            "sitting": ("attract_attention", "sleep"),
-            "near": ("play_game", "attract_attention", "sleep"),
-            "standing_up": ("attract_attention", "sleep"),
-        }
-    )
-    """Section 6.2: Play game only when the user is near."""
+    allowed: dict[str, tuple[str, ...]] = field(default_factory=default_allowed)
+    """The actions allowed in each position; by default what each behaviour registered (section
+    6.2: Play game only when the user is near, the others everywhere)."""
     no_dominant: Literal["idle", "zero", "wait"] = "idle"
     """What a state without a dominant motivation is worth when bootstrapping. ``idle``: the robot
     idles there (the pseudo-action ``none``) and the value of idling is learned like any other,
@@ -211,81 +206,79 @@ class LearningParams:
             if not actions:
                 raise ValueError(f"allowed.{position}: at least one action must be allowed in every position")
             for action in actions:
-                if action not in ACTION_NAMES:
+                if action not in action_names():
                     raise ValueError(
-                        f"allowed.{position}: unknown action {action!r} (known: {', '.join(ACTION_NAMES)})"
+                        f"allowed.{position}: unknown action {action!r} (known: {', '.join(action_names())})"
                     )
         unknown = sorted(set(self.allowed) - set(POSITION_NAMES))
         if unknown:
             raise ValueError(f"allowed: unknown positions {unknown} (known: {', '.join(POSITION_NAMES)})")
 
 
-@dataclass(frozen=True)
-class PlayGameParams:
-    """The Play game behaviour: a game of questions on the tablet (assumed; the paper gives none)."""
+class BehaviourParams(Mapping[str, Any]):
+    """The ``[dms.behaviours]`` table: the parameters of every registered behaviour, by action.
 
-    questions: int = 5
-    answer_timeout_s: float = 30.0
-    """A question nobody answers in this time ends the game unfinished."""
-    feedback: bool = True
-    """Say "well done" / "not quite" after each answer."""
+    Built from the registry (:mod:`dms.behaviours.registry`) when it is made, so it also holds the
+    :class:`~dms.behaviours.BehaviourSpec` of each action (what the loop builds and what effects on
+    the drives the action has). ``params.behaviours.sleep`` and ``params.behaviours["sleep"]``
+    are the same :class:`~dms.behaviours.SleepParams`.
+    """
 
-    def __post_init__(self) -> None:
-        if self.questions < 1:
-            raise ValueError(f"questions must be >= 1, got {self.questions}")
-        _finite("answer_timeout_s", self.answer_timeout_s, minimum=0.0, strict=True)
+    def __init__(self, values: Mapping[str, Any] | None = None) -> None:
+        specs = behaviour_specs()
+        given = dict(values or {})
+        unknown = sorted(set(given) - set(specs))
+        if unknown:
+            raise ValueError(f"unknown behaviours {unknown} (known: {', '.join(specs)})")
+        self._specs: dict[str, BehaviourSpec] = dict(specs)
+        self._values: dict[str, Any] = {}
+        for action, spec in specs.items():
+            value = given.get(action)
+            if value is None:
+                value = spec.params()
+            elif not isinstance(value, spec.params):
+                raise ValueError(f"behaviours.{action} must be a {spec.params.__name__}, got {type(value).__name__}")
+            self._values[action] = value
 
+    @classmethod
+    def from_params_table(cls, table: Any, key: str) -> BehaviourParams:
+        """Build from a config table, one sub-table per action (:func:`mini_hw.params.build_params`'s hook)."""
+        if not isinstance(table, Mapping):
+            raise ParamError(key, f"expected a table, got {type(table).__name__} {table!r}")
+        specs = behaviour_specs()
+        values = {}
+        for action, sub in table.items():
+            spec = specs.get(action)
+            if spec is None:
+                raise ParamError(f"{key}.{action}", f"unknown behaviour (known: {', '.join(specs)})")
+            if not isinstance(sub, Mapping):
+                raise ParamError(f"{key}.{action}", f"expected a table, got {type(sub).__name__} {sub!r}")
+            values[action] = build_params(spec.params, sub, prefix=f"{key}.{action}.")
+        return cls(values)
 
-@dataclass(frozen=True)
-class AttractParams:
-    """The Attract attention behaviour: one of the paper's utterances, a wave, then a short wait."""
+    def spec(self, action: str) -> BehaviourSpec:
+        try:
+            return self._specs[action]
+        except KeyError:
+            raise ValueError(f"unknown action {action!r} (known: {', '.join(self._specs)})") from None
 
-    utterances: tuple[str, ...] = (
-        "Someone wants to play with me?",
-        "There is someone out there?",
-        "Do not go and play with me",
-    )
-    language: str = "en"
-    pause_s: float = 8.0
-    """After each utterance and its gesture, the robot waits this long for a reaction."""
-    repeats: int = 4
-    """How many utterances (each followed by its pause) one Attract attention makes at most
-    ("Mini uses utterances to convince the user to play with it")."""
-    until_near: bool = True
-    """End as soon as the user arrives near (when they were not near at the start)."""
-    gesture: bool = True
+    def __getitem__(self, action: str) -> Any:
+        return self._values[action]
 
-    def __post_init__(self) -> None:
-        if not self.utterances or not all(u.strip() for u in self.utterances):
-            raise ValueError("attract attention needs at least one non-empty utterance")
-        _finite("pause_s", self.pause_s, minimum=0.0)
-        if self.repeats < 1:
-            raise ValueError(f"repeats must be >= 1, got {self.repeats}")
+    def __getattr__(self, action: str) -> Any:
+        values = self.__dict__.get("_values", {})
+        if action in values:
+            return values[action]
+        raise AttributeError(f"no behaviour {action!r} (known: {', '.join(values)})")
 
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._values)
 
-@dataclass(frozen=True)
-class SleepParams:
-    """The Sleep behaviour: eyes closed, LEDs dimmed, snoring, for up to ``max_s``."""
+    def __len__(self) -> int:
+        return len(self._values)
 
-    max_s: float = 60.0
-    wake_when_rested: bool = False
-    """End the nap as soon as every drive it lowers is back at 0 (the paper runs the full 60 s)."""
-    wake_on_touch: bool = True
-    wake_on_voice: bool = False
-    snore_sound: str = "snore"
-    dim_brightness: float = 0.1
-
-    def __post_init__(self) -> None:
-        _finite("max_s", self.max_s, minimum=0.0, strict=True)
-        if not 0.0 <= self.dim_brightness <= 1.0:
-            raise ValueError(f"dim_brightness must be in [0, 1], got {self.dim_brightness}")
-
-
-@dataclass(frozen=True)
-class BehaviourParams:
-    play_game: PlayGameParams = field(default_factory=PlayGameParams)
-    attract_attention: AttractParams = field(default_factory=AttractParams)
-    sleep: SleepParams = field(default_factory=SleepParams)
+    def __repr__(self) -> str:
+        return f"BehaviourParams({self._values!r})"
 
 
 @dataclass(frozen=True)
@@ -334,6 +327,32 @@ class DmsParams:
         for innate in self.learning.innate:
             if innate.motivation not in motivations:
                 raise ValueError(f"innate value: unknown motivation {innate.motivation!r} (known: {motivations})")
+        for actions in self.learning.allowed.values():
+            for action in actions:
+                self.behaviours.spec(action)  # allowed, but registered after these params were made
+        for i, drive in enumerate(self.drives):
+            lowering = self.lowered_by(i)
+            if lowering and drive.fall_points <= 0:
+                raise ValueError(
+                    f"drive {drive.name!r} is lowered by {', '.join(sorted(lowering))} but its fall_points is 0"
+                )
+
+    @property
+    def actions(self) -> tuple[str, ...]:
+        """Every action of these params, in the registry's order."""
+        return tuple(self.behaviours)
+
+    def lowered_by(self, index: int) -> frozenset[str]:
+        """The actions that lower drive ``index`` while they run."""
+        drive = self.drives[index]
+        found = {a for a in self.behaviours if drive.name in self.behaviours.spec(a).lowers}
+        return frozenset(found | ({drive.lowered_by} if drive.lowered_by is not None else set()))
+
+    def satiated_by(self, index: int) -> frozenset[str]:
+        """The actions that set drive ``index`` to 0 when they complete."""
+        drive = self.drives[index]
+        found = {a for a in self.behaviours if drive.name in self.behaviours.spec(a).satiates}
+        return frozenset(found | ({drive.reset_by} if drive.reset_by is not None else set()))
 
     @property
     def motivations(self) -> tuple[str, ...]:

@@ -30,8 +30,9 @@ from typing import Any
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, invariant, rule
 
+from dms.behaviours import action_names
 from dms.model import Drive, dominant_index, motivation_intensity, stimulus_for, wellbeing, wellbeing_pct
-from dms.params import ACTION_NAMES, DmsParams, DriveParams
+from dms.params import DmsParams, DriveParams
 
 TOL = 1e-6
 
@@ -87,14 +88,14 @@ class DriveMachine(RuleBasedStateMachine):
         self.drives = [Drive(d, self.now) for d in self.params.drives]
         self.user_present = False
 
-    @rule(dt=time_steps, lowering=st.sampled_from([None, *ACTION_NAMES]))
+    @rule(dt=time_steps, lowering=st.sampled_from([None, *action_names()]))
     def advance(self, dt: float, lowering: str | None) -> None:
         before = [(d.value, d.hold_until) for d in self.drives]
         start = self.now
         self.now += dt
-        for drive, (value, hold) in zip(self.drives, before, strict=True):
+        for i, (drive, (value, hold)) in enumerate(zip(self.drives, before, strict=True)):
             p = drive.params
-            low = lowering is not None and p.lowered_by == lowering
+            low = lowering is not None and lowering in self.params.lowered_by(i)
             new = drive.advance(self.now, dt, low)
             if low:
                 expected = max(0.0, value - p.fall_per_s * dt)

@@ -95,6 +95,11 @@ def _convert(tp: Any, value: Any, key: str) -> Any:
         args = get_args(tp)
         vt = args[1] if args else Any
         return {str(k): _convert(vt, v, f"{key}.{k}") for k, v in value.items()}
+    from_table = getattr(tp, "from_params_table", None)
+    if isinstance(tp, type) and callable(from_table):
+        # A type whose keys are only known at run time (the DMS's registered behaviours) parses
+        # its own table: ``from_params_table(value, key)`` raises ParamError naming the key.
+        return from_table(value, key)
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, Mapping):
             raise ParamError(key, f"expected a table, got {_describe(value)}")

@@ -9,10 +9,16 @@ step. The reward is the change of wellbeing (drive points) over the step, as in 
 
 - Observation: an integer ``motivation_index * 5 + position_index`` over the decision states
   (motivations as configured, positions absent, far, sitting, near, standing_up); ``info`` also
-  gives it decoded (``"state"``) and the ``"action_mask"`` of allowed actions.
-- Action: an integer index into :data:`~dms.params.ACTION_NAMES` (play_game, attract_attention,
-  sleep). Play game is allowed only when the user is near; an action outside the mask raises
-  ``ValueError``.
+  gives it decoded (``"state"``) and the ``"action_mask"`` of allowed actions (what
+  MaskablePPO-style agents read).
+- Action: an integer index into the registered actions (:attr:`MiniDmsEnv.actions`: play_game,
+  attract_attention, sleep, then any other registered behaviour). Play game is allowed only when
+  the user is near. An action outside the mask is a legal step: with ``invalid_action="noop"``
+  (the default) the robot does nothing for that decision: it idles ``noop_s`` seconds (then until
+  it must decide again) and the reward is the plain outcome of idling (the drives rose meanwhile),
+  minus ``invalid_penalty`` (0 by default); ``info["invalid_action"]`` is True. With
+  ``invalid_action="raise"`` it raises ``ValueError`` (the strict behaviour). An index outside the
+  action space always raises ``ValueError``.
 - The task is continuing: ``terminated`` is always False, and the episode ends with ``truncated``
   after ``episode_s`` simulated seconds.
 
@@ -22,18 +28,22 @@ When Gymnasium is installed, ``observation_space`` and ``action_space`` are
 
 from __future__ import annotations
 
+import math
 import operator
 import random
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 from dms.loop import DmsLoop
-from dms.params import ACTION_NAMES, POSITION_NAMES, DmsParams, PhaseParams
+from dms.pacing import tick_times
+from dms.params import POSITION_NAMES, DmsParams, PhaseParams
 from dms.policy import PolicyBook
-from dms.simulation.sources import make_simulated_source
-from hal_fakes.robot import fake_robot
-from hal_fakes.sim_user import SimParams, SimulatedUser
-from mini_hw.clock import SimulatedClock
+from dms.simulation.world import SimWorld, build_world, user_profile
+from hal_fakes.sim_user import SimParams
+
+InvalidAction = Literal["noop", "raise"]
+INVALID_ACTIONS: tuple[str, ...] = ("noop", "raise")
 
 
 @dataclass
@@ -78,24 +88,36 @@ class MiniDmsEnv:
         perception: str = "oracle",
         episode_s: float = 3600.0,
         max_ticks_per_step: int = 100_000,
+        invalid_action: InvalidAction = "noop",
+        noop_s: float = 5.0,
+        invalid_penalty: float = 0.0,
     ) -> None:
         self.params = params if params is not None else DmsParams()
         self.sim = sim if sim is not None else SimParams()
         self.profile_name = profile if profile is not None else self.sim.profile
-        if self.profile_name not in self.sim.profiles:
-            raise ValueError(f"unknown user profile {self.profile_name!r} (profiles: {', '.join(self.sim.profiles)})")
+        user_profile(self.sim, self.profile_name)
         if not episode_s > 0:
             raise ValueError(f"episode_s must be > 0, got {episode_s}")
+        if invalid_action not in INVALID_ACTIONS:
+            raise ValueError(f"invalid_action must be one of {', '.join(INVALID_ACTIONS)}, got {invalid_action!r}")
+        if not (noop_s > 0 and math.isfinite(noop_s)):
+            raise ValueError(f"noop_s must be a finite number > 0, got {noop_s}")
+        if not math.isfinite(invalid_penalty) or invalid_penalty < 0:
+            raise ValueError(f"invalid_penalty must be a finite number >= 0, got {invalid_penalty}")
         self.perception = perception
         self.episode_s = float(episode_s)
         self.max_ticks_per_step = max_ticks_per_step
+        self.invalid_action = invalid_action
+        self.noop_s = float(noop_s)
+        self.invalid_penalty = float(invalid_penalty)
         self.motivations = self.params.motivations
+        self.actions: tuple[str, ...] = self.params.actions
+        """The action of each index of the action space (the registry's order)."""
         self.observation_space = _space(len(self.motivations) * len(POSITION_NAMES))
-        self.action_space = _space(len(ACTION_NAMES))
+        self.action_space = _space(len(self.actions))
         self._loop: DmsLoop | None = None
-        self._user: SimulatedUser | None = None
-        self._robot: Any = None
-        self._clock = SimulatedClock()
+        self._world: SimWorld | None = None
+        self._ticks: Iterator[float] = iter(())
         self._t0 = 0.0
         self._done = False
 
@@ -109,29 +131,22 @@ class MiniDmsEnv:
 
     def action_mask(self, motivation: str, position: str) -> list[bool]:
         allowed = self.params.learning.allowed[position]
-        return [a in allowed for a in ACTION_NAMES]
+        return [a in allowed for a in self.actions]
 
     # -- the API ---------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[int, dict[str, Any]]:
         self.close()
         seed = seed if seed is not None else random.randrange(2**31)
-        self._clock = SimulatedClock()
-        self._robot = fake_robot(self._clock)
-        self._robot.open()
-        profile = self.sim.profiles[self.profile_name]
-        self._user = SimulatedUser(self._robot, profile, seed=seed * 2 + 1, name=self.profile_name,
-                                   room_distance_m=self.sim.room_distance_m,
-                                   seated_distance_m=self.sim.seated_distance_m)  # fmt: skip
-        self._user.robot_utterances = frozenset(self.params.behaviours.attract_attention.utterances)
-        source = make_simulated_source(self.perception, self._robot, self._user, self._clock,
-                                       confirm_s=self.params.confirm_s, frame_rate=1.0 / self.params.tick_s,
-                                       seed=seed)  # fmt: skip
-        self._loop = DmsLoop(self._robot, source, self.params, policies=PolicyBook(self.params),
+        world = self._world = build_world(self.params, self.sim, self.profile_name, user_name=self.profile_name,
+                                          user_seed=seed * 2 + 1, perception=self.perception,
+                                          camera_seed=seed)  # fmt: skip
+        self._loop = DmsLoop(world.robot, world.source, self.params, policies=PolicyBook(self.params),
                              user_id=self.profile_name, rng=random.Random(seed * 2), advance_schedule=False,
                              external_decisions=True)  # fmt: skip
         self._loop.set_phase(PhaseParams("environment", self.episode_s / 60.0, 0.0, 1.0))
-        self._t0 = self._clock.now()
-        self._loop.tick()
+        self._t0 = world.clock.now()
+        self._ticks = tick_times(world.clock, self.params.tick_s)
+        self._tick()
         truncated = self._run_to_decision()
         obs, info = self._observe()
         self._done = truncated
@@ -142,27 +157,35 @@ class MiniDmsEnv:
         loop = self._require_loop()
         if self._done or loop.pending is None:
             raise RuntimeError("the episode is over: call reset()")
+        n = len(self.actions)
         try:
             index = operator.index(action)  # int, numpy integers (gymnasium's sample()), not floats
         except TypeError:
-            raise ValueError(f"action must be an integer in [0, {len(ACTION_NAMES)}), got {action!r}") from None
-        if not 0 <= index < len(ACTION_NAMES):
-            raise ValueError(f"action must be an integer in [0, {len(ACTION_NAMES)}), got {action!r}")
+            raise ValueError(f"action must be an integer in [0, {n}), got {action!r}") from None
+        if not 0 <= index < n:
+            raise ValueError(f"action must be an integer in [0, {n}), got {action!r}")
+        name = self.actions[index]
+        dominant, position = loop.pending
+        allowed = name in self.params.learning.allowed[position.value]
         wb0 = self._wellbeing()
-        loop.act(ACTION_NAMES[index])
-        truncated = self._run_to_decision()
-        reward = self._wellbeing() - wb0
+        if allowed or self.invalid_action == "raise":
+            loop.act(name)  # raises ValueError for a masked action
+            truncated = self._run_to_decision()
+        else:
+            truncated = self._idle(self.noop_s) or self._run_to_decision()
+        reward = self._wellbeing() - wb0 - (0.0 if allowed else self.invalid_penalty)
         self._done = truncated
         obs, info = self._observe()
+        info["invalid_action"] = not allowed
         return obs, reward, False, truncated, info
 
     def close(self) -> None:
         if self._loop is not None:
             self._loop.stop()
             self._loop = None
-        if self._robot is not None:
-            self._robot.close()
-            self._robot = None
+        if self._world is not None:
+            self._world.close()
+            self._world = None
 
     # -- internals -------------------------------------------------------------------------------
     def _require_loop(self) -> DmsLoop:
@@ -170,23 +193,42 @@ class MiniDmsEnv:
             raise RuntimeError("call reset() first")
         return self._loop
 
+    def _require_world(self) -> SimWorld:
+        if self._world is None:
+            raise RuntimeError("call reset() first")
+        return self._world
+
     def _wellbeing(self) -> float:
         loop = self._require_loop()
         return self.params.wellbeing_ideal - sum(d.value for d in loop.drives)
 
+    def _elapsed(self) -> float:
+        return self._require_world().clock.now() - self._t0
+
+    def _tick(self) -> None:
+        """One loop tick at the next tick time, the simulated user moving first."""
+        now = next(self._ticks)
+        self._require_world().user.update(now)
+        self._require_loop().tick()
+
+    def _idle(self, seconds: float) -> bool:
+        """Tick without acting for ``seconds``; True when the episode's time ran out first."""
+        until = self._elapsed() + seconds
+        while self._elapsed() < until - 1e-9:
+            if self._elapsed() >= self.episode_s:
+                return True
+            self._tick()
+        return self._elapsed() >= self.episode_s
+
     def _run_to_decision(self) -> bool:
         """Tick until a decision is pending; True when the episode's time ran out first."""
         loop = self._require_loop()
-        assert self._user is not None
-        tick_s = self.params.tick_s
         for _ in range(self.max_ticks_per_step):
             if loop.pending is not None and loop.behaviour is None:
-                return self._clock.now() - self._t0 >= self.episode_s
-            if self._clock.now() - self._t0 >= self.episode_s:
+                return self._elapsed() >= self.episode_s
+            if self._elapsed() >= self.episode_s:
                 return True
-            self._clock.advance(tick_s)
-            self._user.update(self._clock.now())
-            loop.tick()
+            self._tick()
         raise RuntimeError(f"no decision within {self.max_ticks_per_step} ticks")
 
     def _observe(self) -> tuple[int, dict[str, Any]]:
@@ -199,7 +241,7 @@ class MiniDmsEnv:
         info = {
             "state": (m, p),
             "action_mask": self.action_mask(m, p),
-            "t_s": self._clock.now() - self._t0,
+            "t_s": self._elapsed(),
             "drives": {d.params.name: d.value for d in loop.drives},
             "wellbeing_pct": 100.0 * self._wellbeing() / self.params.wellbeing_ideal,
         }

@@ -20,12 +20,12 @@ from typing import IO, Any
 
 from dms.learning import QTable
 from dms.loop import Decision, DmsLoop, Tick
+from dms.pacing import tick_times
 from dms.params import DmsParams
+from dms.perception import PerceptionParams
 from dms.policy import PolicyBook
-from dms.simulation.sources import make_simulated_source
-from hal_fakes.robot import fake_robot
-from hal_fakes.sim_user import SimParams, SimulatedUser, UserProfile
-from mini_hw.clock import SimulatedClock
+from dms.simulation.world import build_world, user_profile
+from hal_fakes.sim_user import SimParams, UserProfile
 
 PAPER_WELLBEING = {"exploration": (67.65, 17.35), "exploitation": (90.35, 5.78)}
 """Mean and standard deviation of the wellbeing (%) reported in section 7.2."""
@@ -186,38 +186,29 @@ class Simulation:
         policies: PolicyBook | None = None,
         trace: IO[str] | None = None,
         on_decision: Callable[[Decision], None] | None = None,
-        perception_params: Any = None,
+        perception_params: PerceptionParams | None = None,
     ) -> None:
         self.params = params if params is not None else DmsParams()
         self.sim = sim if sim is not None else SimParams()
         self.seed = seed
         self.profile_name = profile if profile is not None else self.sim.profile
-        if self.profile_name not in self.sim.profiles:
-            raise ValueError(f"unknown user profile {self.profile_name!r} (profiles: {', '.join(self.sim.profiles)})")
-        self.profile: UserProfile = self.sim.profiles[self.profile_name]
+        self.profile: UserProfile = user_profile(self.sim, self.profile_name)
         self.user_id = user_id if user_id is not None else self.profile_name
         self.trace = trace
-        self.clock = SimulatedClock()
-        self.robot = fake_robot(self.clock)
-        self.robot.open()
-        self.user = SimulatedUser(
-            self.robot,
-            self.profile,
-            seed=_derive(seed, "user", self.user_id),
-            name=self.user_id,
-            room_distance_m=self.sim.room_distance_m,
-            seated_distance_m=self.sim.seated_distance_m,
+        self.world = build_world(
+            self.params,
+            self.sim,
+            self.profile_name,
+            user_name=self.user_id,
+            user_seed=_derive(seed, "user", self.user_id),
+            perception=perception,
+            camera_seed=_derive(seed, "camera", self.user_id),
+            perception_params=perception_params,
         )
-        self.user.robot_utterances = frozenset(self.params.behaviours.attract_attention.utterances)
-        self.source = make_simulated_source(
-            perception,
-            self.robot,
-            self.user,
-            self.clock,
-            confirm_s=self.params.confirm_s,
-            frame_rate=1.0 / self.params.tick_s,
-            seed=_derive(seed, "camera", self.user_id),
-        )
+        self.clock = self.world.clock
+        self.robot = self.world.robot
+        self.user = self.world.user
+        self.source = self.world.source
         self.policies = policies if policies is not None else PolicyBook(self.params)
         self.loop = DmsLoop(
             self.robot,
@@ -231,7 +222,7 @@ class Simulation:
 
     def close(self) -> None:
         self.loop.stop()
-        self.robot.close()
+        self.world.close()
 
     def run(self, *, progress: Progress | None = None, duration_s: float | None = None) -> SimResult:
         """Run the remaining phases of this user's schedule (or ``duration_s`` of them)."""
@@ -254,11 +245,10 @@ class Simulation:
         user_update = self.user.update
         tick = loop.tick
         start_t = clock.now()
-        end_t = start_t + total
         wall0 = time.perf_counter()
-        n = 0
-        while clock.now() < end_t - 1e-9:
-            now = clock.now()
+        # One tick per period on the grid start + n * tick_s, even if perception waited on the
+        # clock for a camera frame during one (so the trace keeps one row per tick period).
+        for n, now in enumerate(tick_times(clock, tick_s, total), 1):
             user_update(now)
             rec: Tick = tick()
             wellbeing[rec.phase].append(rec.wellbeing_pct)
@@ -269,14 +259,8 @@ class Simulation:
             if write is not None:
                 write(fmt % (rec.t, rec.phase, *rec.drives, *rec.motivations, rec.dominant or "none",
                              rec.position.value, rec.action or "none", rec.wellbeing_pct))  # fmt: skip
-            n += 1
             if progress is not None and n % 60 == 0:
                 progress.update(now - start_t + tick_s, rec.phase)
-            # The next tick at start + n * tick_s, even if perception waited on the clock for a
-            # camera frame during this one (so the trace keeps one row per tick period).
-            next_t = start_t + n * tick_s
-            if clock.now() < next_t:
-                clock.set(next_t)
         loop.sync()
         if progress is not None:
             progress.update(total, "done")

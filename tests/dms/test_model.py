@@ -146,7 +146,9 @@ def test_bad_drive_parameters_are_rejected() -> None:
     with pytest.raises(ValueError, match="maximum"):
         Drive(INTERACTION.__class__(**{**INTERACTION.__dict__, "maximum": -1.0}))
     with pytest.raises(ValueError, match="fall_points"):
-        REST.__class__(**{**REST.__dict__, "fall_points": 0.0})
+        REST.__class__(**{**REST.__dict__, "fall_points": 0.0, "lowered_by": "sleep"})
+    with pytest.raises(ValueError, match="lowered by sleep but its fall_points is 0"):  # sleep's registration
+        DmsParams(drives=(INTERACTION, REST.__class__(**{**REST.__dict__, "fall_points": 0.0})))
     with pytest.raises(ValueError, match="lowered_by"):
         REST.__class__(**{**REST.__dict__, "lowered_by": "dance"})
     with pytest.raises(ValueError, match="outside"):

@@ -1,0 +1,74 @@
+"""Sleep (section 6.2): eyes closed, LEDs dimmed, snoring, for up to 60 s; touch (optionally voice)
+wakes it. While it runs, the drives it lowers fall (Rest: -2.4 points / 5 s).
+"""
+
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass
+
+from dms.behaviours.base import Behaviour, Context, Status
+from dms.behaviours.registry import BehaviourSpec, register_behaviour
+from dms.checks import check_finite
+from mini_hw.devices.eyes import Expression
+
+
+@dataclass(frozen=True)
+class SleepParams:
+    """The Sleep behaviour: eyes closed, LEDs dimmed, snoring, for up to ``max_s``."""
+
+    max_s: float = 60.0
+    wake_when_rested: bool = False
+    """End the nap as soon as every drive it lowers is back at 0 (the paper runs the full 60 s)."""
+    wake_on_touch: bool = True
+    wake_on_voice: bool = False
+    snore_sound: str = "snore"
+    dim_brightness: float = 0.1
+
+    def __post_init__(self) -> None:
+        check_finite("max_s", self.max_s, minimum=0.0, strict=True)
+        if not 0.0 <= self.dim_brightness <= 1.0:
+            raise ValueError(f"dim_brightness must be in [0, 1], got {self.dim_brightness}")
+
+
+class Sleep(Behaviour):
+    action = "sleep"
+
+    def __init__(self, params: SleepParams, rng: random.Random | None = None) -> None:
+        super().__init__()
+        self.params = params
+        self._brightness = 1.0
+
+    def _start(self, ctx: Context) -> None:
+        robot = ctx.robot
+        self._brightness = robot.leds.state().brightness
+        robot.eyes.show(Expression.CLOSED)
+        robot.leds.set_brightness(min(self._brightness, self.params.dim_brightness))
+        robot.speaker.play(self.params.snore_sound)
+        self.lowering = True
+
+    def _tick(self, ctx: Context) -> Status:
+        if self.elapsed(ctx) >= self.params.max_s:
+            self.completed = True
+            self.reason = "slept"
+            return Status.DONE
+        if (ctx.touched and self.params.wake_on_touch) or (ctx.speech and self.params.wake_on_voice):
+            self.reason = "woken up"
+            return Status.ABORTED
+        if ctx.rested and self.params.wake_when_rested:
+            self.completed = True
+            self.reason = "rested"
+            return Status.DONE
+        speaker = ctx.robot.speaker
+        if not speaker.is_busy:
+            speaker.play(self.params.snore_sound)
+        return Status.RUNNING
+
+    def _stop(self, ctx: Context) -> None:
+        robot = ctx.robot
+        robot.speaker.stop()
+        robot.eyes.show(Expression.OPEN)
+        robot.leds.set_brightness(self._brightness)
+
+
+register_behaviour(BehaviourSpec("sleep", Sleep, SleepParams, label="Sleep", lowers=("rest",)))
