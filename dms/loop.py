@@ -33,7 +33,6 @@ import logging
 import random
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
 
 from dms.behaviours import Behaviour, Context, Status
 from dms.decisions import (
@@ -50,6 +49,7 @@ from dms.model import Drive
 from dms.pacing import tick_times
 from dms.params import DmsParams, PhaseParams
 from dms.policy import DEFAULT_USER, PolicyBook, UserLearning
+from dms.records import Tick, UserInput, read_user
 from dms.user_position import UserPosition, UserPositionSource
 from mini_hw.errors import HalError
 from mini_hw.robot import Robot
@@ -58,56 +58,6 @@ __all__ = ["Decision", "DecisionHook", "DmsLoop", "Tick"]
 
 log = logging.getLogger(__name__)
 """Decisions at DEBUG, absorbed device errors at WARNING."""
-
-
-class Tick:
-    """One loop tick: the values the trace records."""
-
-    __slots__ = ("t", "phase", "drives", "motivations", "dominant", "position", "action", "wellbeing_pct")
-
-    def __init__(
-        self,
-        t: float,
-        phase: str,
-        drives: tuple[float, ...],
-        motivations: tuple[float, ...],
-        dominant: str | None,
-        position: UserPosition,
-        action: str | None,
-        wellbeing_pct: float,
-    ) -> None:
-        self.t = t
-        self.phase = phase
-        self.drives = drives
-        self.motivations = motivations
-        self.dominant = dominant
-        self.position = position
-        self.action = action
-        self.wellbeing_pct = wellbeing_pct
-
-    def __repr__(self) -> str:
-        return (
-            f"Tick(t={self.t:.1f}, phase={self.phase}, drives={self.drives}, dominant={self.dominant}, "
-            f"user={self.position.value}, action={self.action}, wb={self.wellbeing_pct:.1f}%)"
-        )
-
-
-@dataclass(frozen=True)
-class _UserInput:
-    """What the loop read of the user in one tick."""
-
-    touched: bool
-    speech: bool
-    position: UserPosition
-    moved: bool
-    """The position changed since the previous tick."""
-
-    @property
-    def present(self) -> bool:
-        return self.position is not UserPosition.ABSENT
-
-    def context(self, robot: Robot, now: float, rested: bool = False) -> Context:
-        return Context(robot, now, self.position, self.touched, self.speech, rested)
 
 
 class DmsLoop:
@@ -261,19 +211,13 @@ class DmsLoop:
             )
         self.pending = None
         values = [d.value for d in self.drives]
-        self._start(self.clock.now(), dominant, _UserInput(False, False, position, False), values, action)
+        self._start(self.clock.now(), dominant, UserInput(False, False, position, False), values, action)
 
     # -- the steps of a tick -----------------------------------------------------------------
-    def _read_user(self, now: float) -> _UserInput:
-        touched, speech = self._read_events()
-        try:
-            position = self.source.read_position(now)
-        except HalError as exc:  # perception's device failed: keep the last known position
-            self._absorb(exc)
-            position = self.position
-        moved = position is not self.position
-        self.position = position
-        return _UserInput(touched, speech, position, moved)
+    def _read_user(self, now: float) -> UserInput:
+        user = read_user(self.robot, self.source, now, self.position, self._absorb)
+        self.position = user.position
+        return user
 
     def _update_drives(self, now: float, dt: float) -> list[float]:
         behaviour = self.behaviour
@@ -286,7 +230,7 @@ class DmsLoop:
             self._learning.schedule.advance(dt)
         return values
 
-    def _run_behaviour(self, now: float, user: _UserInput, values: list[float]) -> None:
+    def _run_behaviour(self, now: float, user: UserInput, values: list[float]) -> None:
         behaviour = self.behaviour
         if behaviour is None:
             return
@@ -301,7 +245,7 @@ class DmsLoop:
         if status is not Status.RUNNING:
             self._end_behaviour(ctx, values)
 
-    def _state_changed(self, dominant: str | None, user: _UserInput) -> bool:
+    def _state_changed(self, dominant: str | None, user: UserInput) -> bool:
         """Whether the running behaviour ends because the state changed (a decision point)."""
         opened = self._open
         if self.behaviour is None or opened is None:
@@ -312,7 +256,7 @@ class DmsLoop:
             user.moved and user.position.value in self._interrupt_positions
         )
 
-    def _when_free(self, now: float, dominant: str | None, user: _UserInput, values: list[float]) -> None:
+    def _when_free(self, now: float, dominant: str | None, user: UserInput, values: list[float]) -> None:
         if dominant is not None:
             settled = self._no_dominant.settle()
             if settled is not None:
@@ -360,27 +304,12 @@ class DmsLoop:
                 best, best_m = i, m
         return tuple(motivations), (self._motivation_names[best] if best >= 0 else None)
 
-    def _read_events(self) -> tuple[bool, bool]:
-        touched = speech = False
-        robot = self.robot
-        try:
-            for event in robot.touch.poll_events():
-                touched = touched or event.touched
-        except HalError as exc:
-            self._absorb(exc)
-        try:
-            for voice_event in robot.voice.poll_events():
-                speech = speech or voice_event.kind.value == "speech_started"
-        except HalError as exc:
-            self._absorb(exc)
-        return touched, speech
-
     def _absorb(self, exc: HalError) -> None:
         self.fault_count += 1
         self.faults.append(exc)
         log.warning("device error absorbed by the decision loop: %s", exc)
 
-    def _start(self, now: float, dominant: str, user: _UserInput, values: list[float], action: str) -> None:
+    def _start(self, now: float, dominant: str, user: UserInput, values: list[float], action: str) -> None:
         behaviours = self.params.behaviours
         behaviour = behaviours.spec(action).make(behaviours[action], self.rng)
         ctx = user.context(self.robot, now)

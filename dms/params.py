@@ -246,7 +246,7 @@ class BehaviourParams(Mapping[str, Any]):
         if not isinstance(table, Mapping):
             raise ParamError(key, f"expected a table, got {type(table).__name__} {table!r}")
         specs = behaviour_specs()
-        values = {}
+        values: dict[str, Any] = {}
         for action, sub in table.items():
             spec = specs.get(action)
             if spec is None:

@@ -12,6 +12,7 @@ import random
 from collections.abc import Callable
 
 from dms.loop import DmsLoop, Tick
+from dms.pacing import tick_times
 from dms.params import DmsParams
 from dms.policy import DEFAULT_USER, PolicyBook
 from dms.store import PolicyStore
@@ -42,11 +43,9 @@ def run_on_robot(
         store.load(book)
     loop = DmsLoop(robot, source, params, policies=book, user_id=user_id, rng=rng)
     clock = robot.clock
-    start = clock.now()
-    next_tick = start
-    next_save = start + save_every_s
+    next_save = clock.now() + save_every_s
     try:
-        while duration_s is None or clock.now() - start < duration_s:
+        for _ in tick_times(clock, params.tick_s, duration_s):
             record = loop.tick()
             if on_tick is not None:
                 on_tick(record)
@@ -54,8 +53,6 @@ def run_on_robot(
             if store is not None and now >= next_save:
                 store.save(book)
                 next_save = now + save_every_s
-            next_tick += params.tick_s
-            clock.sleep(max(0.0, next_tick - clock.now()))
     finally:
         loop.sync()
         loop.stop()

@@ -11,11 +11,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from dms.behaviours import action_label
 from dms.learning import QTable
 from dms.params import POSITION_NAMES
 from dms.simulation.sim import PAPER_POLICY, PAPER_WELLBEING, SimResult
-
-ACTION_LABELS = {"play_game": "Play game", "attract_attention": "Attract attention", "sleep": "Sleep", "none": "-"}
 
 
 def write_q_table(table: QTable, path: Path, user_id: str | None = None) -> None:
@@ -50,7 +49,7 @@ def policy_markdown(policy: dict[str, dict[str, str]], reference: dict[str, dict
         for p in POSITION_NAMES:
             a = row.get(p, "none")
             mark = " \\*" if reference is not None and reference.get(m, {}).get(p) not in (None, a) else ""
-            cells.append(ACTION_LABELS.get(a, a) + mark)
+            cells.append(action_label(a) + mark)
         rows.append(f"| {m.capitalize()} | " + " | ".join(cells) + " |")
     return "\n".join(rows)
 
@@ -94,7 +93,9 @@ def report_markdown(result: SimResult, *, plot_name: str | None = "wellbeing.png
 
     for name in result.phases:
         m, s = mean_std(result.wellbeing[name])
-        counts = ", ".join(f"{a} {n}" for a, n in sorted(result.action_counts.get(name, {}).items())) or "-"
+        counts = (
+            ", ".join(f"{action_label(a)} {n}" for a, n in sorted(result.action_counts.get(name, {}).items())) or "-"
+        )
         lines.append(f"| {name} | {_fmt(m)} | {_fmt(s)} | {counts} |")
     if plot_name:
         lines += ["", f"![Wellbeing over time]({plot_name})"]

@@ -109,11 +109,11 @@ def test_random_actions_run_whole_episodes() -> None:
 
 def test_gymnasium_check_env_passes() -> None:
     gymnasium = pytest.importorskip("gymnasium")
+    import warnings
+
     from gymnasium.utils.env_checker import check_env
 
     import dms.simulation.gym_env  # noqa: F401 - registers MiniDms-v0
-
-    import warnings
 
     env = gymnasium.make("MiniDms-v0", episode_s=600.0)
     with warnings.catch_warnings():
