@@ -133,6 +133,13 @@ class MiniDmsEnv:
         allowed = self.params.learning.allowed[position]
         return [a in allowed for a in self.actions]
 
+    def action_masks(self) -> list[bool]:
+        """The mask of the pending decision (the same as ``info["action_mask"]``): the method
+        ``sb3_contrib.MaskablePPO`` looks for, so it needs no wrapper."""
+        _, info = self._observe()
+        mask: list[bool] = info["action_mask"]
+        return mask
+
     # -- the API ---------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[int, dict[str, Any]]:
         self.close()

@@ -131,7 +131,7 @@ def test_unregistered_is_gone_and_the_config_names_the_known_ones(tmp_path: Path
         load_config(config).section("dms", DmsParams)
 
 
-TWIRL_MODULE = '''
+TWIRL_MODULE = """
 from dms.behaviours import Behaviour, BehaviourSpec, Status, register_behaviour
 
 
@@ -149,7 +149,7 @@ class Twirl(Behaviour):
 
 
 register_behaviour(BehaviourSpec("twirl", Twirl, allowed=("near",)))
-'''
+"""
 
 
 def test_a_module_in_the_package_registers_itself(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

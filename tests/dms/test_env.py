@@ -80,6 +80,7 @@ def test_a_masked_action_is_a_noop_whose_reward_is_idling() -> None:
     info = _first_state_not_near(env)
     t0 = info["t_s"]
     assert info["action_mask"][ACTIONS.index("play_game")] is False
+    assert env.action_masks() == info["action_mask"]  # what MaskablePPO reads
     _, reward, terminated, truncated, info = env.step(ACTIONS.index("play_game"))
     assert info["invalid_action"] is True and not terminated
     assert env._loop is not None and env._loop.behaviour is None  # nothing was started
