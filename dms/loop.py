@@ -211,7 +211,13 @@ class DmsLoop:
             )
         self.pending = None
         values = [d.value for d in self.drives]
-        self._start(self.clock.now(), dominant, UserInput(False, False, position, False), values, action)
+        self._start(
+            self.clock.now(),
+            dominant,
+            UserInput(False, False, position, False, position is not UserPosition.ABSENT),
+            values,
+            action,
+        )
 
     # -- the steps of a tick -----------------------------------------------------------------
     def _read_user(self, now: float) -> UserInput:

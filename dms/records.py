@@ -31,9 +31,9 @@ class Tick:
         )
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class UserInput:
-    """What the loop read of the user in one tick."""
+    """What the loop read of the user in one tick (not frozen: built every tick, kept cheap)."""
 
     touched: bool
     """A touch began since the previous tick."""
@@ -42,10 +42,8 @@ class UserInput:
     position: UserPosition
     moved: bool
     """The position changed since the previous tick."""
-
-    @property
-    def present(self) -> bool:
-        return self.position is not UserPosition.ABSENT
+    present: bool
+    """Someone is detected (any position but absent)."""
 
     def context(self, robot: Robot, now: float, rested: bool = False) -> Context:
         return Context(robot, now, self.position, self.touched, self.speech, rested)
@@ -79,4 +77,4 @@ def read_user(
     except HalError as exc:  # perception's device failed: keep the last known position
         absorb(exc)
         position = previous
-    return UserInput(touched, speech, position, position is not previous)
+    return UserInput(touched, speech, position, position is not previous, position is not UserPosition.ABSENT)
