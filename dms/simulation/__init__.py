@@ -6,6 +6,8 @@ Everything here runs the decision-making system in a simulated world instead of 
   simulated user (:class:`Simulation`), and its report (:mod:`dms.simulation.report`);
 - :mod:`dms.simulation.check`: the expected outcome over many seeds (``mini sim seeds``);
 - :mod:`dms.simulation.env` / :mod:`dms.simulation.gym_env`: the Gymnasium environment ``MiniDms-v0``;
+- :mod:`dms.simulation.world`: the world of one run (fake robot, simulated clock, simulated user,
+  position source), built the same way for the experiment and the environment;
 - :mod:`dms.simulation.sources`: position sources that read or render the simulated world
   (the fast "oracle", and the real detector on a fake camera rendering the scene);
 - :mod:`dms.simulation.perception`: the rendered camera for the detector, and what a correct
