@@ -49,28 +49,33 @@ def _arithmetic() -> Game:
     return Game("arithmetic", tuple(qs))
 
 
+def _multiple_choice(name: str, rows: tuple[tuple[str, tuple[str, ...], int], ...]) -> Game:
+    """A game from ``(question, options, index of the right option)`` rows."""
+    return Game(name, tuple(Question(text, options, correct) for text, options, correct in rows))
+
+
 def _sequences() -> Game:
-    return Game(
+    return _multiple_choice(
         "sequences",
         (
-            Question("What comes next: 2, 4, 6, ...?", ("7", "8", "10"), 1),
-            Question("What comes next: 1, 3, 5, ...?", ("6", "7", "9"), 1),
-            Question("What comes next: 10, 20, 30, ...?", ("40", "35", "50"), 0),
-            Question("What comes next: Monday, Tuesday, ...?", ("Sunday", "Wednesday", "Friday"), 1),
-            Question("What comes next: A, C, E, ...?", ("F", "G", "H"), 1),
+            ("What comes next: 2, 4, 6, ...?", ("7", "8", "10"), 1),
+            ("What comes next: 1, 3, 5, ...?", ("6", "7", "9"), 1),
+            ("What comes next: 10, 20, 30, ...?", ("40", "35", "50"), 0),
+            ("What comes next: Monday, Tuesday, ...?", ("Sunday", "Wednesday", "Friday"), 1),
+            ("What comes next: A, C, E, ...?", ("F", "G", "H"), 1),
         ),
     )
 
 
 def _words() -> Game:
-    return Game(
+    return _multiple_choice(
         "words",
         (
-            Question("Which one is a fruit?", ("Chair", "Apple", "Shoe"), 1),
-            Question("Which one is an animal?", ("Horse", "Table", "Cloud"), 0),
-            Question("Which word rhymes with 'cat'?", ("Dog", "Hat", "Sun"), 1),
-            Question("What is the opposite of 'hot'?", ("Warm", "Cold", "Red"), 1),
-            Question("Which one can fly?", ("Bird", "Fish", "Stone"), 0),
+            ("Which one is a fruit?", ("Chair", "Apple", "Shoe"), 1),
+            ("Which one is an animal?", ("Horse", "Table", "Cloud"), 0),
+            ("Which word rhymes with 'cat'?", ("Dog", "Hat", "Sun"), 1),
+            ("What is the opposite of 'hot'?", ("Warm", "Cold", "Red"), 1),
+            ("Which one can fly?", ("Bird", "Fish", "Stone"), 0),
         ),
     )
 
