@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from dms.behaviours import POSITION_NAMES as POSITION_NAMES  # re-exported: the params of the paper's
 from dms.behaviours import AttractParams as AttractParams  # behaviours live with them in dms.behaviours
@@ -19,7 +19,7 @@ from dms.behaviours import BehaviourSpec, action_names, behaviour_specs, default
 from dms.behaviours import PlayGameParams as PlayGameParams
 from dms.behaviours import SleepParams as SleepParams
 from dms.checks import check_finite as _finite
-from mini_hw.params import ParamError, build_params
+from mini_hw.params import Between, ParamError, build_params
 
 StimulusWhen = Literal["user_present", "user_absent", "never"]
 
@@ -42,17 +42,17 @@ class DriveParams:
 
     name: str
     motivation: str
-    maximum: float
-    rise_points: float
-    rise_period_s: float
-    satisfaction_s: float
-    activation_level: float
-    stimulus: float = 5.0
+    maximum: Annotated[float, Between(0, 1000000.0, open_lo=True)]
+    rise_points: Annotated[float, Between(0, 1000000.0)]
+    rise_period_s: Annotated[float, Between(0, 86400, open_lo=True)]
+    satisfaction_s: Annotated[float, Between(0, 86400)]
+    activation_level: Annotated[float, Between(0, 1000000.0)]
+    stimulus: Annotated[float, Between(0, 1000000.0)] = 5.0
     stimulus_when: StimulusWhen = "never"
     reset_by: str | None = None
     lowered_by: str | None = None
-    fall_points: float = 0.0
-    initial: float = 0.0
+    fall_points: Annotated[float, Between(0, 1000000.0)] = 0.0
+    initial: Annotated[float, Between(0, 1000000.0)] = 0.0
     start_satiated: bool = True
     """At start the drive is satiated (Figure 5, interval [a, b)): it holds 0 for its satisfaction time."""
 
@@ -120,9 +120,9 @@ class PhaseParams:
     """One session of the experiment (section 6.3): its length, learning rate and temperature."""
 
     name: str
-    duration_min: float
-    alpha: float
-    temperature: float
+    duration_min: Annotated[float, Between(0, 1000000.0, open_lo=True)]
+    alpha: Annotated[float, Between(0, 1)]
+    temperature: Annotated[float, Between(0, 1000000.0, open_lo=True)]
 
     def __post_init__(self) -> None:
         if not self.name:
@@ -162,7 +162,7 @@ class InnateValue:
     motivation: str
     position: str
     action: str
-    q: float
+    q: Annotated[float, Between(-1000000.0, 1000000.0)]
 
     def __post_init__(self) -> None:
         if self.position != "*" and self.position not in POSITION_NAMES:
@@ -176,8 +176,8 @@ class InnateValue:
 class LearningParams:
     """Q-learning (section 4): discount, initial values, which actions each position allows."""
 
-    gamma: float = 0.8
-    initial_q: float = 0.0
+    gamma: Annotated[float, Between(0, 1)] = 0.8
+    initial_q: Annotated[float, Between(-1000000.0, 1000000.0)] = 0.0
     """All Q values start equal (the robot learns from scratch)."""
     innate: tuple[InnateValue, ...] = ()
     allowed: dict[str, tuple[str, ...]] = field(default_factory=default_allowed)
@@ -192,7 +192,7 @@ class LearningParams:
     such state in the Q-table (the paper's states are only (dominant motivation, position)): an
     action after which no motivation is dominant is learned when the next decision is taken, its
     reward the wellbeing change up to then and its next state that decision's state."""
-    no_dominant_value: float = 0.0
+    no_dominant_value: Annotated[float, Between(-1000000.0, 1000000.0)] = 0.0
     """With ``no_dominant = "zero"``: the value of a state without a dominant motivation."""
 
     def __post_init__(self) -> None:
@@ -289,9 +289,9 @@ class DmsParams:
     phases: tuple[PhaseParams, ...] = field(default_factory=paper_phases)
     learning: LearningParams = field(default_factory=LearningParams)
     behaviours: BehaviourParams = field(default_factory=BehaviourParams)
-    tick_s: float = 1.0
+    tick_s: Annotated[float, Between(0, 3600, open_lo=True)] = 1.0
     """Period of the decision loop (the trace has one row per tick)."""
-    confirm_s: float = 10.0
+    confirm_s: Annotated[float, Between(0, 3600)] = 10.0
     """Confirmation delay of the sitting / standing-up transitions (section 6.1.2)."""
     interrupt_on_dominant_change: bool = False
     """End the running behaviour (a decision point) when the dominant motivation changes."""

@@ -16,6 +16,7 @@ import math
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
 import numpy.typing as npt
@@ -24,6 +25,7 @@ from hal_fakes.base import FakeDevice
 from hal_fakes.faults import FakeParams
 from mini_hw.devices.camera import Camera, CameraInfo, RGBDFrame
 from mini_hw.errors import DeviceTimeoutError
+from mini_hw.params import Between
 
 FrameArrays = tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint16], npt.NDArray[np.uint16]]
 FrameSource = Callable[[float, int], FrameArrays]
@@ -32,8 +34,8 @@ FrameSource = Callable[[float, int], FrameArrays]
 
 @dataclass(frozen=True)
 class FakeCameraParams(FakeParams):
-    fps: float = 30.0
-    seed: int = 0
+    fps: Annotated[float, Between(0, 1000, open_lo=True)] = 30.0
+    seed: Annotated[int, Between(0, 9223372036854775807)] = 0
     """Seed of the built-in scene's sensor noise."""
 
     def __post_init__(self) -> None:

@@ -24,19 +24,20 @@ from __future__ import annotations
 import random
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Annotated, Literal
 
 from hal_fakes.world.scene import SceneState
 from mini_hw.devices.eyes import Expression
 from mini_hw.devices.tablet import QuestionContent
 from mini_hw.errors import HalError
+from mini_hw.params import Between
 from mini_hw.robot import Robot
 
 Place = Literal["away", "room", "seated"]
 PLACES: tuple[Place, ...] = ("away", "room", "seated")
 _ORDER = {"away": 0, "room": 1, "seated": 2}
 
-Range = tuple[float, float]
+Range = tuple[Annotated[float, Between(0, 30 * 86_400)], Annotated[float, Between(0, 30 * 86_400)]]
 
 
 def _check_range(name: str, r: Range) -> None:
@@ -54,21 +55,21 @@ def _check_p(name: str, p: float) -> None:
 class UserProfile:
     """How one simulated user behaves. Durations are uniform ranges ``(low, high)`` in seconds."""
 
-    answer_call_p: float = 0.9
+    answer_call_p: Annotated[float, Between(0, 1)] = 0.9
     """Probability of coming to sit in front of the robot when it calls ("he approximated it")."""
     call_reaction_s: Range = (1.0, 3.0)
     walk_s: Range = (3.0, 6.0)
     """Between away and the room (either way)."""
     sit_s: Range = (2.0, 4.0)
     """Between standing in the room and seated (either way)."""
-    play_p: float = 0.95
+    play_p: Annotated[float, Between(0, 1)] = 0.95
     """Probability of playing a game the robot starts ("normally played")."""
     answer_s: Range = (4.0, 10.0)
     """Thinking time per question."""
-    correct_p: float = 0.8
+    correct_p: Annotated[float, Between(0, 1)] = 0.8
     refuse_leaves: bool = True
     """A user who does not want to play stands up and goes into the room."""
-    sleep_move_mean_s: float = 30.0
+    sleep_move_mean_s: Annotated[float, Between(0, 2592000)] = 30.0
     """While the robot sleeps, a random move (to a place drawn uniformly) every this many seconds on
     average ("random actions, e.g., approaching or moving away")."""
     sleep_react_s: Range | None = None
@@ -77,15 +78,15 @@ class UserProfile:
     sleep_move: Literal["step", "uniform"] = "step"
     """``step``: a random move is one place closer or one place farther ("approaching or moving
     away"), staying put when there is nowhere further to go; ``uniform``: to any place at random."""
-    wander_mean_s: float = 240.0
+    wander_mean_s: Annotated[float, Between(0, 2592000)] = 240.0
     """Otherwise, when not playing, a move on the user's own initiative this often on average."""
     linger_s: Range = (5.0, 30.0)
     """After a game, the user stays seated at least this long."""
-    leave_after_game_p: float = 0.0
+    leave_after_game_p: Annotated[float, Between(0, 1)] = 0.0
     """Probability that the user gets up and goes away (out of sight) after the linger time of a game."""
-    touch_mean_s: float = 600.0
+    touch_mean_s: Annotated[float, Between(0, 2592000)] = 600.0
     """While seated, a touch on the robot's head this often on average (0: never)."""
-    speech_mean_s: float = 300.0
+    speech_mean_s: Annotated[float, Between(0, 2592000)] = 300.0
     """While seated, a short remark this often on average (0: never)."""
     speech_s: Range = (1.0, 3.0)
     start: Place = "away"
@@ -119,8 +120,8 @@ class SimParams:
     profile: str = "student"
     profiles: dict[str, UserProfile] = field(default_factory=builtin_profiles)
     """User profiles by name; the ones given are added to (or replace) the built-in ones."""
-    room_distance_m: float = 2.5
-    seated_distance_m: float = 0.5
+    room_distance_m: Annotated[float, Between(0, 100, open_lo=True)] = 2.5
+    seated_distance_m: Annotated[float, Between(0, 100, open_lo=True)] = 0.5
 
     def __post_init__(self) -> None:
         merged = {**builtin_profiles(), **self.profiles}

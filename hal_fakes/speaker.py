@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Annotated
 
 from hal_fakes.base import FakeDevice
 from hal_fakes.faults import FakeParams
 from mini_hw.devices.speaker import DEFAULT_LANGUAGES, Speaker, SpeakerInfo
+from mini_hw.params import Between
 
 
 @dataclass(frozen=True)
@@ -16,9 +18,9 @@ class FakeSpeakerParams(FakeParams):
 
     languages: tuple[str, ...] = DEFAULT_LANGUAGES
     """Languages ``say()`` accepts; the first is the default (as the espeak driver's voices)."""
-    words_per_minute: float = 150.0
-    min_utterance_s: float = 0.6
-    sound_durations: dict[str, float] = field(default_factory=lambda: {"snore": 3.0})
+    words_per_minute: Annotated[float, Between(0, 1000, open_lo=True)] = 150.0
+    min_utterance_s: Annotated[float, Between(0, 600)] = 0.6
+    sound_durations: dict[str, Annotated[float, Between(0, 3600)]] = field(default_factory=lambda: {"snore": 3.0})
     """The sounds ``play()`` accepts, with their lengths."""
 
     def __post_init__(self) -> None:

@@ -25,6 +25,9 @@ T = TypeVar("T")
 
 DEFAULT_DRIVER = "fake"
 
+MAX_CONFIG_BYTES = 1 << 20
+"""A config file is a few kilobytes; anything over a megabyte is refused before it is parsed."""
+
 SECTIONS: set[str] = {"robot", "dms", "perception", "sim"}
 """Top-level tables that are not devices; the layers that own them validate their content."""
 
@@ -78,15 +81,28 @@ def load_config(path: str | Path | None = None) -> RobotConfig:
         return parse_config({}, source="<defaults>")
     source = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        with Path(path).open("rb") as f:
+            raw = f.read(MAX_CONFIG_BYTES + 1)
     except FileNotFoundError:
         raise ConfigError("file not found", file=source) from None
     except OSError as exc:
         raise ConfigError(f"cannot read: {exc.strerror or exc}", file=source) from None
+    except ValueError as exc:  # a path with a NUL character
+        raise ConfigError(f"cannot read: {exc}", file=source) from None
+    if len(raw) > MAX_CONFIG_BYTES:
+        raise ConfigError(f"too large (more than {MAX_CONFIG_BYTES} bytes): not a config file", file=source)
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        why = f"not UTF-8 text: byte 0x{raw[exc.start]:02x} at line {line} ({exc.reason})"
+        raise ConfigError(why, file=source) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"malformed TOML: {exc}", file=source) from None
+    except RecursionError:
+        raise ConfigError("malformed TOML: arrays or tables nested too deeply", file=source) from None
     return parse_config(data, source=source)
 
 

@@ -3,18 +3,106 @@
 A driver declares its parameters as a frozen dataclass; :func:`build_params` checks a TOML table
 against it (unknown keys, missing keys, wrong types, nested tables) and says exactly where a value
 is wrong. Types are never guessed from strings (one of python-can's users' complaints).
+
+Every number is declared with its range, in the field's type, so no driver can forget to check it::
+
+    timeout_s: Annotated[float, Between(0, 60, open_lo=True)] = 0.5
+    ids: dict[str, Annotated[int, Between(0, 252)]] = ...
+
+:func:`build_params` refuses NaN and infinities for every float, and any number outside its
+declared range; a test walks every Params class and fails on a number without a range. Strings are
+refused when they hold a NUL character (no C library, path or device name takes one); a string
+marked ``Annotated[str, PathSpec("dir")]`` must also look like a path and, when it exists, be of
+that kind (its existence is checked when the device opens: the robot's media may be mounted
+later).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import enum
+import math
 import types
 import typing
 from collections.abc import Mapping
-from typing import Any, Literal, TypeVar, Union, get_args, get_origin, get_type_hints
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Any, Literal, TypeVar, Union, get_args, get_origin, get_type_hints
 
 T = TypeVar("T")
+
+MAX_PATH_BYTES = 4096
+"""Longest path accepted (Linux's PATH_MAX)."""
+
+
+@dataclass(frozen=True)
+class Between:
+    """The closed range ``[lo, hi]`` a number must be in (``open_lo``: ``lo`` itself is excluded)."""
+
+    lo: float
+    hi: float
+    open_lo: bool = False
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.lo) and math.isfinite(self.hi) and self.lo <= self.hi):
+            raise ValueError(f"bad range [{self.lo}, {self.hi}]")
+
+    def contains(self, value: float) -> bool:
+        return (self.lo < value if self.open_lo else self.lo <= value) and value <= self.hi
+
+    def __str__(self) -> str:
+        return f"{'(' if self.open_lo else '['}{_num(self.lo)}, {_num(self.hi)}]"
+
+
+def _num(x: float) -> str:
+    return str(int(x)) if float(x).is_integer() and abs(x) < 1e15 else repr(x)
+
+
+PathKind = Literal["dir", "file", "device", "any"]
+
+
+@dataclass(frozen=True)
+class PathSpec:
+    """A string that names a path: non-empty, at most :data:`MAX_PATH_BYTES`, no NUL or newline;
+    when it exists, a ``dir`` must be a directory and a ``file`` must not be one (``device``: a
+    serial or other device node, or a pyserial URL such as ``loop://``)."""
+
+    kind: PathKind = "any"
+
+    def check(self, value: str) -> str | None:
+        """Why ``value`` is not such a path, or ``None``."""
+        if not value:
+            return "must not be empty"
+        if len(value.encode("utf-8", "surrogatepass")) > MAX_PATH_BYTES:
+            return f"is longer than {MAX_PATH_BYTES} bytes"
+        if "\n" in value or "\r" in value:
+            return "must not contain a line break"
+        if self.kind == "device" and "://" in value:
+            return None
+        try:
+            path = Path(value).expanduser()
+            is_dir, exists = path.is_dir(), path.exists()
+        except (OSError, ValueError, RuntimeError) as exc:
+            return f"is not a usable path ({exc})"
+        if self.kind == "dir" and exists and not is_dir:
+            return f"must be a directory, but {value!r} is a file"
+        if self.kind in ("file", "device") and is_dir:
+            return f"must be a file, but {value!r} is a directory"
+        return None
+
+
+def range_of(hint: Any) -> Between | None:
+    """The :class:`Between` declared in an ``Annotated`` type (``None`` without one)."""
+    if get_origin(hint) is Annotated:
+        for meta in hint.__metadata__:
+            if isinstance(meta, Between):
+                return meta
+    return None
+
+
+def param_hints(cls: type) -> dict[str, Any]:
+    """The fields' types of a Params dataclass, with their ``Annotated`` ranges."""
+    return get_type_hints(cls, include_extras=True)
 
 
 class ParamError(Exception):
@@ -30,7 +118,7 @@ def build_params(cls: type[T], table: Mapping[str, Any], prefix: str = "") -> T:
     """Build the dataclass ``cls`` from ``table``; raise :class:`ParamError` naming the key."""
     if not dataclasses.is_dataclass(cls):
         raise TypeError(f"{cls!r} is not a dataclass")
-    hints = get_type_hints(cls)
+    hints = param_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     for key in table:
         if key not in fields:
@@ -53,13 +141,32 @@ def _type_name(tp: Any) -> str:
 
 
 def _describe(value: Any) -> str:
-    return f"{type(value).__name__} {value!r}"
+    return f"{type(value).__name__} {_short(value)}"
+
+
+def _short(value: Any) -> str:
+    """``repr`` of a value, cut to 60 characters (a 10,000-digit integer must not fill the screen)."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 64:
+        return f"an integer of {len(str(abs(value))) if value.bit_length() < 10_000 else 'thousands of'} digits"
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _convert(tp: Any, value: Any, key: str) -> Any:
     origin = get_origin(tp)
     if tp is Any:
         return value
+    if origin is Annotated:
+        converted = _convert(tp.__origin__, value, key)
+        for meta in tp.__metadata__:
+            if isinstance(meta, Between) and not isinstance(converted, bool) and isinstance(converted, int | float):
+                if not meta.contains(converted):
+                    raise ParamError(key, f"must be in {meta}, got {_short(value)}")
+            elif isinstance(meta, PathSpec) and isinstance(converted, str):
+                why = meta.check(converted)
+                if why is not None:
+                    raise ParamError(key, f"{why} (a path)")
+        return converted
     if origin is Union or origin is types.UnionType:
         options = get_args(tp)
         if value is None and type(None) in options:
@@ -121,10 +228,22 @@ def _convert(tp: Any, value: Any, key: str) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ParamError(key, f"expected a number, got {_describe(value)}")
-        return float(value)
+        try:
+            number = float(value)
+        except OverflowError:
+            raise ParamError(key, f"must be a finite number, got {_short(value)}") from None
+        if not math.isfinite(number):
+            raise ParamError(key, f"must be a finite number, got {value!r}")
+        return number
     if tp is str:
         if not isinstance(value, str):
             raise ParamError(key, f"expected a string, got {_describe(value)}")
+        if "\x00" in value:
+            raise ParamError(key, "must not contain a NUL character")
+        try:
+            value.encode("utf-8")
+        except UnicodeEncodeError:
+            raise ParamError(key, "must be valid UTF-8 text (it holds a lone surrogate)") from None
         return value
     if isinstance(tp, type):
         if isinstance(value, tp):

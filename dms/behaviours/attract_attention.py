@@ -7,12 +7,14 @@ from __future__ import annotations
 
 import random
 from dataclasses import dataclass
+from typing import Annotated
 
 from dms.behaviours.base import Behaviour, Context, Status
 from dms.behaviours.registry import BehaviourSpec, register_behaviour
 from dms.checks import check_finite
 from dms.user_position import UserPosition
 from mini_hw.devices.leds import RGB
+from mini_hw.params import Between
 from mini_hw.robot import Robot
 
 
@@ -26,9 +28,9 @@ class AttractParams:
         "Do not go and play with me",
     )
     language: str = "en"
-    pause_s: float = 8.0
+    pause_s: Annotated[float, Between(0, 3600)] = 8.0
     """After each utterance and its gesture, the robot waits this long for a reaction."""
-    repeats: int = 4
+    repeats: Annotated[int, Between(1, 1000)] = 4
     """How many utterances (each followed by its pause) one Attract attention makes at most
     ("Mini uses utterances to convince the user to play with it")."""
     until_near: bool = True

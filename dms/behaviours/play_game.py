@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import random
 from dataclasses import dataclass, field
+from typing import Annotated
 
 from dms.behaviours.base import Behaviour, Context, Status
 from dms.behaviours.registry import BehaviourSpec, register_behaviour
@@ -17,14 +18,15 @@ from dms.user_position import UserPosition
 from mini_hw.devices.eyes import Expression
 from mini_hw.devices.leds import RGB
 from mini_hw.devices.tablet import TabletEventKind
+from mini_hw.params import Between
 
 
 @dataclass(frozen=True)
 class PlayGameParams:
     """The Play game behaviour: a game of questions on the tablet (assumed; the paper gives none)."""
 
-    questions: int = 5
-    answer_timeout_s: float = 30.0
+    questions: Annotated[int, Between(1, 100)] = 5
+    answer_timeout_s: Annotated[float, Between(0, 3600, open_lo=True)] = 30.0
     """A question nobody answers in this time ends the game unfinished."""
     feedback: bool = True
     """Say "well done" / "not quite" after each answer."""

@@ -6,24 +6,26 @@ from __future__ import annotations
 
 import random
 from dataclasses import dataclass
+from typing import Annotated
 
 from dms.behaviours.base import Behaviour, Context, Status
 from dms.behaviours.registry import BehaviourSpec, register_behaviour
 from dms.checks import check_finite
 from mini_hw.devices.eyes import Expression
+from mini_hw.params import Between
 
 
 @dataclass(frozen=True)
 class SleepParams:
     """The Sleep behaviour: eyes closed, LEDs dimmed, snoring, for up to ``max_s``."""
 
-    max_s: float = 60.0
+    max_s: Annotated[float, Between(0, 86400, open_lo=True)] = 60.0
     wake_when_rested: bool = False
     """End the nap as soon as every drive it lowers is back at 0 (the paper runs the full 60 s)."""
     wake_on_touch: bool = True
     wake_on_voice: bool = False
     snore_sound: str = "snore"
-    dim_brightness: float = 0.1
+    dim_brightness: Annotated[float, Between(0, 1)] = 0.1
 
     def __post_init__(self) -> None:
         check_finite("max_s", self.max_s, minimum=0.0, strict=True)

@@ -14,17 +14,19 @@ set the parts.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Annotated, Literal
+
+from mini_hw.params import Between, PathSpec
 
 
 @dataclass(frozen=True)
 class MovementParams:
     """The movement filter (section 5.1)."""
 
-    tau_grey: int = 6
+    tau_grey: Annotated[int, Between(0, 255)] = 6
     """A point "moved" when its grey-coded depth differs from the reference by more than this
     many grey levels (0-255 over the depth range; 6 levels is about 31 mm over 0.2-1.5 m)."""
-    mask_max: int = 150
+    mask_max: Annotated[int, Between(1, 65535)] = 150
     """Value a moving point's mask is set to; it then decays by one per frame, so a point stays
     alive ``mask_max`` frames after its last movement (150 frames = 5 s at 30 fps)."""
     reference: Literal["last_movement", "previous"] = "last_movement"
@@ -32,7 +34,7 @@ class MovementParams:
     to movements in a previous time step"): each point's grey value when it last moved, so slow
     motion (a seated user swaying) accumulates until it crosses tau. ``"previous"``: the previous
     frame, which only sees motion faster than tau per frame."""
-    min_confidence: int = 0
+    min_confidence: Annotated[int, Between(0, 65535)] = 0
     """Depth pixels whose confidence is below this are treated as invalid (the DS325 SDK's usual
     threshold is 150-200 on the real sensor; 0 keeps every non-zero depth)."""
 
@@ -51,11 +53,11 @@ class MovementParams:
 class TorsoParams:
     """The torso detector on the change matrix (section 5.1)."""
 
-    theta_change_m: float = 0.3
+    theta_change_m: Annotated[float, Between(0, 10, open_lo=True)] = 0.3
     """A depth step between neighbouring pixels larger than this is a change (paper: 0.3 m)."""
-    min_width_px: int = 30
+    min_width_px: Annotated[int, Between(1, 100000)] = 30
     """A span between a fall and a rise at least this wide is a torso candidate (paper: 30)."""
-    min_rows: int = 5
+    min_rows: Annotated[int, Between(1, 100000)] = 5
     """Rows that must hold a candidate for the frame to count as a body (ours: rejects a single
     noisy row; the paper does not say how candidates are aggregated)."""
     far_beyond_border: bool = False
@@ -78,26 +80,26 @@ class TorsoParams:
 class FaceParams:
     """The Viola-Jones face detector (section 5.2), OpenCV's Haar cascade."""
 
-    cascade: str = "haarcascade_frontalface_default.xml"
+    cascade: Annotated[str, PathSpec("file")] = "haarcascade_frontalface_default.xml"
     """A file name in ``cv2.data.haarcascades``, or a path to a cascade XML file."""
-    downscale: float = 0.5
+    downscale: Annotated[float, Between(0, 1, open_lo=True)] = 0.5
     """The image is resized by this factor (0 < f <= 1) before detection; cost falls as its square."""
-    scale_factor: float = 1.15
+    scale_factor: Annotated[float, Between(1, 10, open_lo=True)] = 1.15
     """``detectMultiScale``'s scaleFactor: step between searched window sizes (> 1)."""
-    min_neighbors: int = 2
+    min_neighbors: Annotated[int, Between(0, 1000)] = 2
     """``detectMultiScale``'s minNeighbors: overlapping hits needed to keep a face. 2 finds every
     rendered face of 48 px or more (3, OpenCV's default, misses ~6 % of them); sporadic false
     positives are voted out by the 15-frame fusion window. Raise it in a cluttered room."""
-    min_size_px: int = 48
+    min_size_px: Annotated[int, Between(1, 100000)] = 48
     """Smallest face searched, in pixels of the *input* image. 48 px is the cascade's own 24 px
     window at ``downscale`` 0.5; on the DS325's 1280x720 colour image it is a 15 cm face at about
     3.2 m. Smaller faces need a larger ``downscale``, whose cost grows as its square."""
-    max_size_px: int = 0
+    max_size_px: Annotated[int, Between(0, 100000)] = 0
     """Largest face searched, input pixels (0: no limit)."""
     equalize: bool = False
     """Equalise the grey image's histogram first (more robust to dim rooms; it also amplifies the
     wall's texture, which costs 30-50 % more time)."""
-    search_rows: tuple[float, float] = (0.0, 0.5)
+    search_rows: tuple[Annotated[float, Between(0, 1)], Annotated[float, Between(0, 1)]] = (0.0, 0.5)
     """Band of the image searched, as fractions of its height (top, bottom). The camera sits on
     the table looking level, so a face above the table (a user standing, or sitting anywhere in
     the room) projects above its horizon, the image's middle row; searching the upper half costs
@@ -123,7 +125,7 @@ class FaceParams:
 class FusionParams:
     """Merging body and face detections (section 5.3)."""
 
-    window: int = 15
+    window: Annotated[int, Between(1, 100000)] = 15
     """Frames in the sliding window (paper: 15)."""
 
     def __post_init__(self) -> None:
@@ -135,16 +137,16 @@ class FusionParams:
 class PerceptionParams:
     """Everything the user detector needs; the ``[perception]`` config table."""
 
-    min_range_mm: int = 200
+    min_range_mm: Annotated[int, Between(0, 100000)] = 200
     """Depth readings closer than this are invalid (DS325: 0.2 m)."""
-    max_range_mm: int = 1500
+    max_range_mm: Annotated[int, Between(0, 100000)] = 1500
     """Depth readings farther than this are invalid (DS325: 1.5 m)."""
-    confirm_s: float = 10.0
+    confirm_s: Annotated[float, Between(0, 3600)] = 10.0
     """Confirmation delay of the sitting / standing-up transitions (section 6.1.2)."""
-    read_timeout_s: float = 0.2
+    read_timeout_s: Annotated[float, Between(0, 60)] = 0.2
     """How late a frame may be (beyond one frame period of the camera) before the read counts as
     a timeout."""
-    frames_per_read: int = 1
+    frames_per_read: Annotated[int, Between(1, 1000)] = 1
     """Frames read and processed per :meth:`UserDetector.read_position` call."""
     movement: MovementParams = field(default_factory=MovementParams)
     torso: TorsoParams = field(default_factory=TorsoParams)

@@ -24,7 +24,7 @@ import queue
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 
@@ -42,6 +42,7 @@ from mini_hw.device import DeviceHealth
 from mini_hw.devices.voice import VoiceActivity, VoiceEvent
 from mini_hw.errors import DeviceInitError, DeviceOperationError, DeviceTimeoutError, HalError
 from mini_hw.events import EventQueue
+from mini_hw.params import Between
 from mini_hw.worker import BackgroundWorker
 
 StreamFactory = Callable[..., Any]
@@ -52,21 +53,21 @@ StreamFactory = Callable[..., Any]
 class MicrophoneParams:
     """Parameters shared by both VAD drivers."""
 
-    device: str | int | None = None
+    device: str | Annotated[int, Between(0, 4096)] | None = None
     """PortAudio input device (name substring or index); None: the system default input."""
     latency: Literal["low", "high"] = "low"
-    queue_s: float = 2.0
+    queue_s: Annotated[float, Between(0, 600, open_lo=True)] = 2.0
     """Audio buffered between PortAudio and the VAD thread before blocks are dropped."""
-    start_ms: int = 90
+    start_ms: Annotated[int, Between(0, 10000)] = 90
     """Speech must fill ``start_ratio`` of this window to start a segment (start hangover)."""
-    start_ratio: float = 0.8
-    end_hangover_ms: int = 500
+    start_ratio: Annotated[float, Between(0, 1, open_lo=True)] = 0.8
+    end_hangover_ms: Annotated[int, Between(0, 60000)] = 500
     """Silence that ends a segment; pauses between words are shorter, so a sentence is one segment."""
-    min_speech_ms: int = 150
+    min_speech_ms: Annotated[int, Between(0, 60000)] = 150
     """Shorter segments (clicks, coughs) are dropped; the start event waits until this is reached."""
-    silence_timeout_s: float = 1.0
+    silence_timeout_s: Annotated[float, Between(0, 3600, open_lo=True)] = 1.0
     """No audio block for this long (clock time) marks the microphone unhealthy."""
-    max_drift_s: float = 0.5
+    max_drift_s: Annotated[float, Between(0, 3600, open_lo=True)] = 0.5
 
     def check_microphone(self) -> None:
         if not self.queue_s > 0:
@@ -79,9 +80,9 @@ class MicrophoneParams:
 
 @dataclass(frozen=True)
 class WebRtcParams(MicrophoneParams):
-    aggressiveness: int = 2
+    aggressiveness: Annotated[int, Between(0, 3)] = 2
     """0 (keeps most frames as speech) to 3 (most aggressive at calling noise non-speech)."""
-    frame_ms: int = 30
+    frame_ms: Annotated[int, Between(10, 30)] = 30
 
     def __post_init__(self) -> None:
         self.check_microphone()
@@ -97,10 +98,10 @@ class WebRtcParams(MicrophoneParams):
 
 @dataclass(frozen=True)
 class SileroParams(MicrophoneParams):
-    threshold: float = 0.5
+    threshold: Annotated[float, Between(0, 1, open_lo=True)] = 0.5
     """Speech probability that starts speech; it continues down to ``threshold - hysteresis``."""
-    hysteresis: float = 0.15
-    threads: int = 1
+    hysteresis: Annotated[float, Between(0, 1)] = 0.15
+    threads: Annotated[int, Between(1, 64)] = 1
 
     def __post_init__(self) -> None:
         self.check_microphone()

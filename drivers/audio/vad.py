@@ -13,13 +13,14 @@ from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Annotated, Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
 
 from drivers.audio.wav import Int16Array, read_wav, resample
 from mini_hw.devices.voice import VoiceEvent, VoiceEventKind
+from mini_hw.params import Between
 
 SAMPLE_RATE = 16_000
 """The rate of every detector here (the microphone is opened at it; files are resampled)."""
@@ -144,12 +145,12 @@ class SegmenterParams:
     counts down to ``threshold - hysteresis``.
     """
 
-    threshold: float = 0.5
-    hysteresis: float = 0.15
-    start_ms: int = 90
-    start_ratio: float = 0.8
-    end_hangover_ms: int = 500
-    min_speech_ms: int = 150
+    threshold: Annotated[float, Between(0, 1, open_lo=True)] = 0.5
+    hysteresis: Annotated[float, Between(0, 1)] = 0.15
+    start_ms: Annotated[int, Between(0, 10000)] = 90
+    start_ratio: Annotated[float, Between(0, 1, open_lo=True)] = 0.8
+    end_hangover_ms: Annotated[int, Between(0, 60000)] = 500
+    min_speech_ms: Annotated[int, Between(0, 60000)] = 150
 
     def __post_init__(self) -> None:
         if not 0.0 < self.threshold <= 1.0:

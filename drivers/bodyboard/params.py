@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Annotated
+
+from mini_hw.params import Between
 
 
 @dataclass(frozen=True)
@@ -12,13 +15,13 @@ class BodyBoardParams:
     interface: str = "socketcan"
     """Any python-can interface name (``socketcan``, ``pcan``, ``slcan``, ``virtual``...)."""
     channel: str = "can0"
-    bitrate: int | None = None
+    bitrate: Annotated[int, Between(1000, 8000000)] | None = None
     """Bit rate for interfaces that set it (``None``: leave it as configured, e.g. by ``ip link``)."""
-    heartbeat_timeout_s: float = 0.5
+    heartbeat_timeout_s: Annotated[float, Between(0, 60, open_lo=True)] = 0.5
     """The board is unhealthy after this long without a heartbeat."""
-    ack_timeout_s: float = 0.05
+    ack_timeout_s: Annotated[float, Between(0, 10)] = 0.05
     """How long an LED command waits for the board's acknowledgement (0: do not wait)."""
-    open_timeout_s: float = 1.0
+    open_timeout_s: Annotated[float, Between(0, 60, open_lo=True)] = 1.0
     """How long opening waits for the board's first heartbeat (and the touch pads for their first status)."""
 
     def __post_init__(self) -> None:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass
-from typing import Any
+from typing import Annotated, Any
 
 from drivers.bodyboard.debounce import PadDebouncer
 from drivers.bodyboard.link import BodyBoardLink
@@ -20,6 +20,7 @@ from mini_hw.clock import Clock
 from mini_hw.devices.touch import TouchEvent, TouchParams, TouchSensors
 from mini_hw.errors import DeviceInitError
 from mini_hw.events import EventQueue
+from mini_hw.params import Between
 
 CONFIRM_GRACE_S = 0.01
 """When no new frame arrives, a pending change is confirmed by the clock only this long after its
@@ -31,7 +32,7 @@ class CanTouchParams(TouchParams):
     """Touch pads on the body board. ``pads`` are named in the order of the board's bits; the bus
     settings are the board's (``[resources.<name>]``)."""
 
-    debounce_s: float = 0.03
+    debounce_s: Annotated[float, Between(0, 10)] = 0.03
     """A pad's new state must hold this long to count (0 disables debouncing)."""
 
     def __post_init__(self) -> None:

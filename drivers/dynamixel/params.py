@@ -7,10 +7,12 @@ control table's tick range, so the HAL's limit check also guarantees a valid raw
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Annotated
 
 from drivers.dynamixel.codec import CODECS
 from drivers.dynamixel.control_table import CONTROL_TABLES, ControlTable
 from mini_hw.devices.servos import ServoParams
+from mini_hw.params import Between, PathSpec
 
 DEFAULT_IDS: dict[str, int] = {"base": 1, "left_arm": 2, "right_arm": 3, "head_pan": 4, "head_tilt": 5}
 
@@ -19,26 +21,26 @@ DEFAULT_IDS: dict[str, int] = {"base": 1, "left_arm": 2, "right_arm": 3, "head_p
 class DynamixelParams(ServoParams):
     """Configuration of a Dynamixel bus (joint limits come from :class:`ServoParams`)."""
 
-    port: str = "/dev/ttyUSB0"
+    port: Annotated[str, PathSpec("device")] = "/dev/ttyUSB0"
     """pyserial URL of the bus adapter: a device path, ``spy://...``, ``loop://``..."""
-    baudrate: int = 1_000_000
+    baudrate: Annotated[int, Between(1200, 10500000)] = 1_000_000
     model: str = "x-series"
     """Control table name (see :data:`~drivers.dynamixel.control_table.CONTROL_TABLES`); sets the protocol."""
-    ids: dict[str, int] = field(default_factory=lambda: dict(DEFAULT_IDS))
+    ids: dict[str, Annotated[int, Between(0, 253)]] = field(default_factory=lambda: dict(DEFAULT_IDS))
     """Servo id of every joint."""
-    offsets_deg: dict[str, float] = field(default_factory=dict)
+    offsets_deg: dict[str, Annotated[float, Between(-360, 360)]] = field(default_factory=dict)
     """Servo angle (from its centre) at which the joint is at 0 degrees; default 0."""
-    directions: dict[str, int] = field(default_factory=dict)
+    directions: dict[str, Annotated[int, Between(-1, 1)]] = field(default_factory=dict)
     """+1 (default) or -1 when the servo turns opposite to the joint's positive direction."""
-    timeout_s: float = 0.02
+    timeout_s: Annotated[float, Between(0, 10, open_lo=True)] = 0.02
     """How long one attempt waits for the replies (plus their wire time)."""
-    retries: int = 2
+    retries: Annotated[int, Between(0, 10)] = 2
     """Extra attempts for servos that did not answer (or answered with a CRC error)."""
-    reconnect_interval_s: float = 1.0
+    reconnect_interval_s: Annotated[float, Between(0, 3600)] = 1.0
     """After a disconnection, the least time between two attempts to reopen the port."""
     check_model: bool = True
     """Refuse to open if a servo reports a model number the control table does not list."""
-    return_delay_us: int | None = None
+    return_delay_us: Annotated[int, Between(0, 508)] | None = None
     """Program every servo's Return Delay Time (0-508 us, even) at open; None leaves it. The X
     series ships with 500 us, which alone caps a 5-servo sync-read cycle near 260 Hz at 1 Mbps."""
 

@@ -14,7 +14,7 @@ at open; a display left at that rate by an earlier session is found there too.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Annotated, Any
 
 from drivers.goldelox.commands import COMMAND_SETS, CommandSet
 from drivers.goldelox.display import GoldeloxDisplay
@@ -23,28 +23,29 @@ from mini_hw.clock import Clock
 from mini_hw.device import DeviceHealth
 from mini_hw.devices.eyes import EYE_SIDES, Circle, Clear, Expression, Eyes, EyeSide, Line, Rectangle, Shape
 from mini_hw.errors import DeviceDisconnectedError, DeviceInitError, HalError, InvalidCommandError
+from mini_hw.params import Between, PathSpec
 
 
 @dataclass(frozen=True)
 class GoldeloxParams:
     """The two displays' ports and serial settings."""
 
-    left_port: str = "/dev/ttyUSB1"
+    left_port: Annotated[str, PathSpec("device")] = "/dev/ttyUSB1"
     """pyserial URL of the left eye's display."""
-    right_port: str = "/dev/ttyUSB2"
-    baudrate: int = 9600
+    right_port: Annotated[str, PathSpec("device")] = "/dev/ttyUSB2"
+    baudrate: Annotated[int, Between(300, 3000000)] = 9600
     """The displays' power-on rate."""
-    run_baudrate: int | None = None
+    run_baudrate: Annotated[int, Between(300, 3000000)] | None = None
     """Switch to this rate at open (e.g. 115200: a full expression then takes ~30 ms, not ~300)."""
     commands: str = "goldelox"
     """Command table: ``"goldelox"`` (uOLED-128-G2) or ``"picaso"``."""
-    timeout_s: float = 0.5
+    timeout_s: Annotated[float, Between(0, 60, open_lo=True)] = 0.5
     """How long to wait for each command's ACK (clearing a screen takes the display a while)."""
-    contrast: int | None = None
+    contrast: Annotated[int, Between(0, 15)] | None = None
     """Set this contrast (0-15) at open; None leaves the display's own."""
     expected_model: str | None = None
     """Refuse to open if ``sys_GetModel`` answers something else (None: accept any)."""
-    reconnect_interval_s: float = 1.0
+    reconnect_interval_s: Annotated[float, Between(0, 3600)] = 1.0
 
     def __post_init__(self) -> None:
         if self.commands not in COMMAND_SETS:

@@ -33,7 +33,7 @@ import threading
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -44,6 +44,7 @@ from mini_hw.device import DeviceHealth
 from mini_hw.devices.leds import MOUTH_LEDS
 from mini_hw.devices.speaker import Speaker, SpeakerInfo
 from mini_hw.errors import DeviceInitError, DeviceOperationError, HalError, InvalidCommandError
+from mini_hw.params import Between, PathSpec
 from mini_hw.worker import BackgroundWorker
 
 BUILTIN_SOUNDS: dict[str, Path] = {"snore": Path(__file__).parent / "data" / "snore.wav"}
@@ -68,28 +69,28 @@ class EspeakParams:
     voices: dict[str, str] = field(default_factory=lambda: {"es": "es", "en": "en-us"})
     """espeak-ng voice for each language code (``espeak-ng --voices`` lists them); a language
     espeak-ng has but this does not name is spoken with espeak-ng's voice of that name."""
-    speed_wpm: int = 150
-    pitch: int = 50
+    speed_wpm: Annotated[int, Between(80, 450)] = 150
+    pitch: Annotated[int, Between(0, 99)] = 50
     """0-99."""
-    amplitude: int = 100
+    amplitude: Annotated[int, Between(0, 200)] = 100
     """0-200."""
-    espeak: str = "espeak-ng"
+    espeak: Annotated[str, PathSpec("file")] = "espeak-ng"
     """The espeak-ng executable (name on PATH or a path)."""
     player: list[str] | None = None
     """Player command; ``{file}`` is replaced by the WAV path (appended if absent).
     None: the first of paplay, aplay, sox ``play`` found on PATH."""
     check_device: bool = True
     """At open, play 50 ms of silence through the player, so a missing audio device is reported then."""
-    sounds: dict[str, str] = field(default_factory=dict)
+    sounds: dict[str, Annotated[str, PathSpec("file")]] = field(default_factory=dict)
     """Named sounds for ``play(name)``: name -> file (relative paths are under ``sounds_dir``)."""
-    sounds_dir: str = "."
+    sounds_dir: Annotated[str, PathSpec("dir")] = "."
     """Where named sounds are; every audio file in it can also be played by its file name."""
     mouth: bool = True
     """Drive the attached mouth LEDs with the loudness of the audio."""
-    mouth_fps: float = 25.0
-    mouth_range_db: float = 30.0
+    mouth_fps: Annotated[float, Between(1, 100)] = 25.0
+    mouth_range_db: Annotated[float, Between(0, 120, open_lo=True)] = 30.0
     """Loudness range mapped onto the 8 mouth LEDs, below the loudest frame."""
-    synth_timeout_s: float = 20.0
+    synth_timeout_s: Annotated[float, Between(0, 600, open_lo=True)] = 20.0
 
     def __post_init__(self) -> None:
         if not self.voices:

@@ -24,12 +24,14 @@ import math
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
+from typing import Annotated
 
 import numpy as np
 import numpy.typing as npt
 
 from hal_fakes.world.scene import SceneProvider, SceneState
 from mini_hw.devices.camera import CameraInfo
+from mini_hw.params import Between
 
 FrameArrays = tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint16], npt.NDArray[np.uint16]]
 
@@ -43,41 +45,41 @@ FACE_BOX_IN_IMAGE = (35, 56, 97, 97)
 class RenderParams:
     """The physical set-up the renderer draws. Lengths in metres, frequencies in hertz."""
 
-    camera_height_m: float = 0.12
+    camera_height_m: Annotated[float, Between(0, 10)] = 0.12
     """Height of the camera above the table top."""
-    table_length_m: float = 0.45
+    table_length_m: Annotated[float, Between(0, 10)] = 0.45
     """How far the table top extends in front of the camera."""
-    table_half_width_m: float = 0.6
+    table_half_width_m: Annotated[float, Between(0, 10)] = 0.6
     chair: bool = False
     """Draw a static, empty chair back in front of the robot (movement-filter test)."""
-    chair_distance_m: float = 1.1
-    chair_lateral_m: float = 0.0
-    torso_width_m: float = 0.44
-    torso_depth_m: float = 0.24
-    seated_shoulder_m: float = 0.20
+    chair_distance_m: Annotated[float, Between(0, 10)] = 1.1
+    chair_lateral_m: Annotated[float, Between(-10, 10)] = 0.0
+    torso_width_m: Annotated[float, Between(0, 10)] = 0.44
+    torso_depth_m: Annotated[float, Between(0, 10)] = 0.24
+    seated_shoulder_m: Annotated[float, Between(0, 10)] = 0.20
     """Shoulder height of a seated user above the camera."""
-    standing_shoulder_m: float = 0.56
-    seated_head_m: float = 0.42
+    standing_shoulder_m: Annotated[float, Between(0, 10)] = 0.56
+    seated_head_m: Annotated[float, Between(0, 10)] = 0.42
     """Height of a seated user's face centre above the camera (out of view when close)."""
-    standing_head_m: float = 0.75
+    standing_head_m: Annotated[float, Between(0, 10)] = 0.75
     """Height of a standing user's face centre above the camera."""
-    face_box_m: float = 0.15
+    face_box_m: Annotated[float, Between(0, 10)] = 0.15
     """Physical width of the region a face detector boxes (brows to chin, cheek to cheek)."""
-    noise_mm: float = 1.5
+    noise_mm: Annotated[float, Between(0, 1000)] = 1.5
     """Depth noise sigma at zero distance; grows as ``noise_mm + noise_mm_per_m2 * z**2``."""
-    noise_mm_per_m2: float = 6.0
-    dropout: float = 0.005
+    noise_mm_per_m2: Annotated[float, Between(0, 1000)] = 6.0
+    dropout: Annotated[float, Between(0, 1)] = 0.005
     """Fraction of valid depth pixels randomly reported as 0."""
-    edge_dropout: float = 0.5
+    edge_dropout: Annotated[float, Between(0, 1)] = 0.5
     """Probability that a pixel on a depth discontinuity (> 0.1 m) is reported as 0."""
-    breathing_m: float = 0.006
-    breathing_hz: float = 0.25
-    sway_m: float = 0.03
+    breathing_m: Annotated[float, Between(0, 10)] = 0.006
+    breathing_hz: Annotated[float, Between(0, 100)] = 0.25
+    sway_m: Annotated[float, Between(0, 10)] = 0.03
     """Amplitude of the user's forward-backward sway."""
-    sway_hz: float = 0.17
-    lateral_sway_m: float = 0.02
-    lateral_sway_hz: float = 0.11
-    colour_noise: int = 3
+    sway_hz: Annotated[float, Between(0, 100)] = 0.17
+    lateral_sway_m: Annotated[float, Between(0, 10)] = 0.02
+    lateral_sway_hz: Annotated[float, Between(0, 100)] = 0.11
+    colour_noise: Annotated[int, Between(0, 255)] = 3
     """Amplitude of the colour sensor's noise (grey levels)."""
 
     def __post_init__(self) -> None:

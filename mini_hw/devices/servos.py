@@ -11,12 +11,13 @@ import abc
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Annotated, Any, ClassVar
 
 from mini_hw.clock import Clock, deadline
 from mini_hw.device import Device
 from mini_hw.devices.checks import check_bool, check_number, check_optional_timeout, is_number, type_error
 from mini_hw.errors import DeviceTimeoutError, InvalidCommandError, JointLimitError
+from mini_hw.params import Between
 
 JOINT_NAMES: tuple[str, ...] = ("base", "left_arm", "right_arm", "head_pan", "head_tilt")
 
@@ -25,10 +26,10 @@ JOINT_NAMES: tuple[str, ...] = ("base", "left_arm", "right_arm", "head_pan", "he
 class JointConfig:
     """Limits of one joint: angles in degrees, speed in degrees per second."""
 
-    min_deg: float
-    max_deg: float
-    max_speed_dps: float = 90.0
-    rest_deg: float = 0.0
+    min_deg: Annotated[float, Between(-360, 360)]
+    max_deg: Annotated[float, Between(-360, 360)]
+    max_speed_dps: Annotated[float, Between(0, 3600, open_lo=True)] = 90.0
+    rest_deg: Annotated[float, Between(-360, 360)] = 0.0
     """Where the joint goes when the robot closes."""
 
     def __post_init__(self) -> None:

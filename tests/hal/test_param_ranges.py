@@ -1,0 +1,159 @@
+"""Every number of every config table declares its range, and out-of-range values are one line.
+
+The walk covers the Params of every installed driver (real and fake) and the tables of the layers
+above the HAL (``[dms]``, ``[sim]``, ``[perception]``), nested dataclasses included, so a field
+added without a range fails here rather than ending in an ``OverflowError`` on the robot.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from pathlib import Path
+from typing import Annotated, Any, Union, get_args, get_origin
+
+import pytest
+
+from dms.behaviours import behaviour_specs
+from dms.params import DmsParams
+from dms.perception.params import PerceptionParams
+from drivers.audio.vad import SegmenterParams
+from hal_fakes.sim_user import SimParams
+from hal_fakes.world.render import RenderParams
+from mini_hw.config import load_config, parse_config
+from mini_hw.errors import ConfigError
+from mini_hw.params import Between, param_hints
+from mini_hw.registry import all_drivers, load_driver
+
+SECTION_CLASSES: tuple[type, ...] = (DmsParams, SimParams, PerceptionParams, RenderParams, SegmenterParams)
+
+
+def params_classes() -> list[type]:
+    """Every Params dataclass reachable from the drivers and the sections, each once."""
+    roots = [load_driver(kind, name).Params for kind, drivers in all_drivers().items() for name in drivers]
+    seen: list[type] = []
+    todo = [*roots, *SECTION_CLASSES]
+    while todo:
+        cls = todo.pop()
+        if cls in seen or not dataclasses.is_dataclass(cls):
+            continue
+        seen.append(cls)
+        for hint in param_hints(cls).values():
+            todo.extend(_dataclasses_in(hint))
+    return seen
+
+
+def _dataclasses_in(hint: Any) -> list[type]:
+    if dataclasses.is_dataclass(hint) and isinstance(hint, type):
+        return [hint]
+    return [dc for arg in get_args(hint) for dc in _dataclasses_in(arg)]
+
+
+def unranged_numbers(hint: Any, where: str) -> list[str]:
+    """Paths inside ``hint`` where an int or float appears without a :class:`Between`."""
+    origin = get_origin(hint)
+    if origin is Annotated:
+        inner = hint.__origin__
+        if inner in (int, float):
+            return [] if any(isinstance(m, Between) for m in hint.__metadata__) else [where]
+        return unranged_numbers(inner, where)
+    if hint in (int, float):
+        return [where]
+    if origin in (Union, types.UnionType, list, tuple, dict, typing.Sequence, typing.Mapping):
+        return [p for i, arg in enumerate(get_args(hint)) if arg is not Ellipsis for p in unranged_numbers(arg, f"{where}[{i}]")]
+    return []
+
+
+def test_the_walk_finds_the_drivers_and_the_sections() -> None:
+    names = {cls.__name__ for cls in params_classes()}
+    assert {"DynamixelParams", "GoldeloxParams", "DmsParams", "DriveParams", "UserProfile", "JointConfig"} <= names
+    assert len(names) >= 30
+
+
+@pytest.mark.parametrize("cls", params_classes(), ids=lambda c: f"{c.__module__}.{c.__name__}")
+def test_every_numeric_field_declares_a_range(cls: type) -> None:
+    missing = [p for name, hint in param_hints(cls).items() for p in unranged_numbers(hint, name)]
+    assert not missing, f"{cls.__name__}: numeric fields without a declared Between range: {missing}"
+
+
+@pytest.mark.parametrize("cls", params_classes(), ids=lambda c: f"{c.__module__}.{c.__name__}")
+def test_every_default_is_inside_its_declared_range(cls: type) -> None:
+    hints = param_hints(cls)
+    for f in dataclasses.fields(cls):
+        rng = next((m for m in getattr(hints[f.name], "__metadata__", ()) if isinstance(m, Between)), None)
+        if rng is not None and isinstance(f.default, int | float) and not isinstance(f.default, bool):
+            assert rng.contains(f.default), f"{cls.__name__}.{f.name} default {f.default} outside {rng}"
+
+
+HOSTILE = [
+    ("servos", {"driver": "fake", "joints": {"base": {"min_deg": -90.0, "max_deg": float("inf")}}}, "joints.base.max_deg"),
+    ("servos", {"driver": "dynamixel", "timeout_s": 1e300}, "timeout_s"),
+    ("servos", {"driver": "dynamixel", "offsets_deg": {"base": float("nan")}}, "offsets_deg.base"),
+    ("servos", {"driver": "dynamixel", "retries": 10**400}, "retries"),
+    ("eyes", {"driver": "goldelox", "reconnect_interval_s": float("nan")}, "reconnect_interval_s"),
+    ("speaker", {"driver": "fake", "sound_durations": {"snore": float("nan")}}, "sound_durations.snore"),
+    ("speaker", {"driver": "fake", "words_per_minute": float("-inf")}, "words_per_minute"),
+    ("voice", {"driver": "webrtcvad", "queue_s": 1e300}, "queue_s"),
+    ("touch", {"driver": "bodyboard", "heartbeat_timeout_s": float("inf")}, "heartbeat_timeout_s"),
+    ("tablet", {"driver": "web", "port": 2**70}, "port"),
+    ("tablet", {"driver": "web", "media_dir": "a\x00b"}, "media_dir"),
+]
+
+
+@pytest.mark.parametrize(("kind", "table", "key"), HOSTILE, ids=[h[2] for h in HOSTILE])
+def test_hostile_device_numbers_are_one_line_naming_the_key(kind: str, table: dict[str, Any], key: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        parse_config({kind: table}, source="robot.toml")
+    message = str(info.value)
+    assert message.startswith(f"robot.toml [{kind}] key {key!r}:"), message
+    assert "\n" not in message and len(message) < 300
+
+
+@pytest.mark.parametrize(
+    ("section", "cls", "table", "key"),
+    [
+        ("dms", DmsParams, {"tick_s": float("inf")}, "tick_s"),
+        ("dms", DmsParams, {"tick_s": 1e300}, "tick_s"),
+        ("dms", DmsParams, {"behaviours": {"sleep": {"max_s": float("nan")}}}, "behaviours.sleep.max_s"),
+        ("sim", SimParams, {"room_distance_m": 1e300}, "room_distance_m"),
+        ("perception", PerceptionParams, {"read_timeout_s": float("inf")}, "read_timeout_s"),
+        ("perception", PerceptionParams, {"fusion": {"window": 10**30}}, "fusion.window"),
+    ],
+)
+def test_hostile_section_numbers_are_one_line(section: str, cls: type, table: dict[str, Any], key: str) -> None:
+    cfg = parse_config({section: table}, source="robot.toml")
+    with pytest.raises(ConfigError) as info:
+        cfg.section(section, cls)
+    assert str(info.value).startswith(f"robot.toml [{section}] key {key!r}: must be"), str(info.value)
+
+
+def test_a_file_where_a_directory_belongs_is_refused(tmp_path: Path) -> None:
+    afile = tmp_path / "media.txt"
+    afile.write_text("x")
+    with pytest.raises(ConfigError, match="must be a directory"):
+        parse_config({"tablet": {"driver": "web", "media_dir": str(afile)}}, source="robot.toml")
+
+
+def test_a_config_file_that_is_not_utf8_is_one_line(tmp_path: Path) -> None:
+    path = tmp_path / "robot.toml"
+    path.write_bytes(b'[servos]\ndriver = "fake"\n# caf\xe9\n')
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    assert str(info.value) == f"{path}: not UTF-8 text: byte 0xe9 at line 3 (invalid continuation byte)"
+
+
+@pytest.mark.parametrize(
+    "content", [b"x = [" * 5000, b"\x00" * 10, b"a" * (2 << 20)], ids=["deep", "nul", "huge"]
+)
+def test_broken_config_files_are_one_line(tmp_path: Path, content: bytes) -> None:
+    path = tmp_path / "robot.toml"
+    path.write_bytes(content)
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    assert "\n" not in str(info.value)
+
+
+def test_a_directory_as_config_is_one_line(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_config(tmp_path)
