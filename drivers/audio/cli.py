@@ -7,6 +7,8 @@ import json
 import sys
 from typing import Any
 
+from mini_hw.cli.argtypes import finite_float
+
 EXIT_USAGE = 2
 
 
@@ -15,7 +17,7 @@ def register(sub: Any) -> None:
     p.add_argument("file", metavar="FILE.wav", help="PCM WAV file (any rate, mono or stereo)")
     p.add_argument("--backend", choices=["webrtcvad", "silero"], default="webrtcvad")
     p.add_argument("--aggressiveness", type=int, default=2, choices=[0, 1, 2, 3], help="webrtcvad only")
-    p.add_argument("--threshold", type=float, default=None, help="speech probability (silero; default 0.5)")
+    p.add_argument("--threshold", type=finite_float, default=None, help="speech probability (silero; default 0.5)")
     p.add_argument("--start-ms", type=int, default=90, help="start hangover window")
     p.add_argument("--end-hangover-ms", type=int, default=500, help="silence that ends a segment")
     p.add_argument("--min-speech-ms", type=int, default=150, help="drop shorter segments")

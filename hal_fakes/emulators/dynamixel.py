@@ -26,6 +26,7 @@ from drivers.dynamixel.codec import CODECS, Codec
 from drivers.dynamixel.control_table import CONTROL_TABLES, X_SERIES, ControlTable
 from drivers.dynamixel.protocol2 import Instruction, Packet, PacketError
 from hal_fakes.emulators.pty import PtyEmulator, serve_cli
+from mini_hw.cli.argtypes import probability
 from mini_hw.clock import Clock
 
 _COMMANDS = frozenset(
@@ -475,9 +476,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="model number reported by PING (default: the family's first, e.g. 1060 XL430-W250)",
     )
     parser.add_argument("--link", help="also make this path a symlink to the pty (stable across --replug cycles)")
-    parser.add_argument("--drop-rate", type=float, default=0.0, help="probability of losing each reply")
-    parser.add_argument("--corrupt-rate", type=float, default=0.0, help="probability of a bad CRC on each reply")
-    parser.add_argument("--garbage-rate", type=float, default=0.0, help="probability of noise before each reply")
+    parser.add_argument("--drop-rate", type=probability, default=0.0, help="probability of losing each reply")
+    parser.add_argument("--corrupt-rate", type=probability, default=0.0, help="probability of a bad CRC on each reply")
+    parser.add_argument("--garbage-rate", type=probability, default=0.0, help="probability of noise before each reply")
     parser.add_argument("--alert", type=_parse_alert, action="append", default=[], help="ID:BITS hardware error")
     parser.add_argument("--seed", type=int, default=0, help="random seed of the fault injection")
     parser.add_argument("--baudrate", type=int, default=1_000_000, help="the servos' baud rate (0: accept any)")

@@ -15,7 +15,9 @@ drivers, OpenCV or matplotlib only inside their commands, so ``mini --help`` sta
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 from importlib import metadata
@@ -56,19 +58,41 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return EXIT_USAGE
+    """Run one command; every error it lets out becomes one line on stderr and an exit status.
+
+    A closed pipe (``mini policy show | head``) ends the command quietly, a file system error
+    (an output folder under a file, a read-only disk) is one line naming the path.
+    """
     try:
-        return int(args.func(args) or EXIT_OK)
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if not getattr(args, "func", None):
+            parser.print_help()
+            return EXIT_USAGE
+        status = int(args.func(args) or EXIT_OK)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
+        return status
+    except BrokenPipeError:
+        _silence_stdout()
+        return EXIT_FAILURE
     except ConfigError as exc:
         print(f"mini: config error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except HalError as exc:
         print(f"mini: {exc}", file=sys.stderr)
         return EXIT_FAILURE
+    except OSError as exc:
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"mini: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_FAILURE
     except KeyboardInterrupt:
         print("mini: interrupted", file=sys.stderr)
         return 130
+
+
+def _silence_stdout() -> None:
+    """After the reader of stdout went away: send what is still buffered nowhere (Python's
+    documented recipe), so the interpreter's final flush does not print a BrokenPipeError."""
+    with contextlib.suppress(OSError, ValueError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())

@@ -61,7 +61,12 @@ def unranged_numbers(hint: Any, where: str) -> list[str]:
     if hint in (int, float):
         return [where]
     if origin in (Union, types.UnionType, list, tuple, dict, typing.Sequence, typing.Mapping):
-        return [p for i, arg in enumerate(get_args(hint)) if arg is not Ellipsis for p in unranged_numbers(arg, f"{where}[{i}]")]
+        return [
+            p
+            for i, arg in enumerate(get_args(hint))
+            if arg is not Ellipsis
+            for p in unranged_numbers(arg, f"{where}[{i}]")
+        ]
     return []
 
 
@@ -87,7 +92,11 @@ def test_every_default_is_inside_its_declared_range(cls: type) -> None:
 
 
 HOSTILE = [
-    ("servos", {"driver": "fake", "joints": {"base": {"min_deg": -90.0, "max_deg": float("inf")}}}, "joints.base.max_deg"),
+    (
+        "servos",
+        {"driver": "fake", "joints": {"base": {"min_deg": -90.0, "max_deg": float("inf")}}},
+        "joints.base.max_deg",
+    ),
     ("servos", {"driver": "dynamixel", "timeout_s": 1e300}, "timeout_s"),
     ("servos", {"driver": "dynamixel", "offsets_deg": {"base": float("nan")}}, "offsets_deg.base"),
     ("servos", {"driver": "dynamixel", "retries": 10**400}, "retries"),
@@ -143,9 +152,7 @@ def test_a_config_file_that_is_not_utf8_is_one_line(tmp_path: Path) -> None:
     assert str(info.value) == f"{path}: not UTF-8 text: byte 0xe9 at line 3 (invalid continuation byte)"
 
 
-@pytest.mark.parametrize(
-    "content", [b"x = [" * 5000, b"\x00" * 10, b"a" * (2 << 20)], ids=["deep", "nul", "huge"]
-)
+@pytest.mark.parametrize("content", [b"x = [" * 5000, b"\x00" * 10, b"a" * (2 << 20)], ids=["deep", "nul", "huge"])
 def test_broken_config_files_are_one_line(tmp_path: Path, content: bytes) -> None:
     path = tmp_path / "robot.toml"
     path.write_bytes(content)

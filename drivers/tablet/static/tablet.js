@@ -6,6 +6,9 @@
   const screen = document.getElementById("screen");
   const status = document.getElementById("status");
   const body = document.body;
+  // The pairing token the robot printed: in the page's address, sent with every request.
+  const token = new URLSearchParams(window.location.search).get("token") || "";
+  const auth = { "X-Mini-Token": token };
   const client = Array.from(crypto.getRandomValues(new Uint8Array(8)), (b) => b.toString(16).padStart(2, "0")).join("");
   let version = null;
   let contentId = 0;
@@ -22,7 +25,7 @@
     payload.client = client;
     return fetch(path, {
       method: "POST",
-      headers: { "Content-Type": "application/json" },
+      headers: Object.assign({ "Content-Type": "application/json" }, auth),
       body: JSON.stringify(payload),
     }).catch(() => {}); // the robot may be restarting; the next screen resynchronises
   }
@@ -51,7 +54,7 @@
     if (s.kind === "image" || s.kind === "video") {
       screen.className = "media-screen";
       const media = el(s.kind === "image" ? "img" : "video", "media");
-      media.src = s.src;
+      media.src = s.src + "&token=" + encodeURIComponent(token); // img/video cannot send headers
       if (s.kind === "video") {
         media.autoplay = true;
         media.playsInline = true;
@@ -88,7 +91,10 @@
     for (;;) {
       try {
         const since = version === null ? "" : "&since=" + version;
-        const response = await fetch("/api/content?client=" + client + since, { cache: "no-store" });
+        const response = await fetch("/api/content?client=" + client + since, { cache: "no-store", headers: auth });
+        if (response.status === 401) {
+          status.textContent = "Falta el código de Mini / not paired: open the address the robot printed";
+        }
         if (!response.ok) throw new Error("HTTP " + response.status);
         const s = await response.json();
         failures = 0;

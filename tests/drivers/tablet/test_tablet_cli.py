@@ -40,10 +40,16 @@ def test_serves_and_prints_a_choice_as_json() -> None:
         first = proc.stdout.readline()  # bounded: the command exits by itself after --duration
         assert first.startswith("open http://127.0.0.1:"), first + (proc.stderr.read() if proc.stderr else "")
         url = first.split()[1]
-        screen = json.loads(urllib.request.urlopen(url + "api/content", timeout=10).read())
+        assert "?token=" in url
+        base, token = url.split("?token=")
+        auth = {"X-Mini-Token": token}
+        request = urllib.request.Request(base + "api/content", headers=auth)
+        screen = json.loads(urllib.request.urlopen(request, timeout=10).read())
         assert (screen["kind"], screen["question"], screen["options"]) == ("question", "¿Listo?", ["sí", "no"])
         body = json.dumps({"content_id": screen["content_id"], "choice": 1}).encode()
-        urllib.request.urlopen(urllib.request.Request(url + "api/choice", data=body, method="POST"), timeout=10)
+        urllib.request.urlopen(
+            urllib.request.Request(base + "api/choice", data=body, method="POST", headers=auth), timeout=10
+        )
         line = json.loads(proc.stdout.readline())
         assert (line["kind"], line["choice"], line["text"]) == ("choice", 1, "no")
         assert proc.wait(timeout=10) == 0
@@ -52,8 +58,8 @@ def test_serves_and_prints_a_choice_as_json() -> None:
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--port", "70000"], "port must be in 0-65535"),
-        (["--count", "-1"], "--count and --duration must be >= 0"),
+        (["--port", "70000"], "--port: must be in [0, 65535], got 70000"),
+        (["--count", "-1"], "--count must be >= 0"),
         (["--port", "0", "--image", "../etc/passwd.png"], "outside media_dir"),
         (["--port", "0", "--image", "passwd"], "this tablet shows images of the types .png"),
     ],
@@ -69,3 +75,26 @@ def test_bad_arguments_are_one_line_and_exit_2(
 def test_missing_media_dir_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["tablet", "--port", "0", "--media-dir", str(tmp_path / "nope")]) == 1
     assert "media_dir" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-1", "1e999"])
+def test_non_finite_or_negative_duration_is_a_usage_error(value: str, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as info:
+        main(["tablet", "--port", "0", "--duration", value])
+    assert info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "argument --duration" in err
+
+
+def test_token_file_keeps_the_token_and_qr_prints_a_code(tmp_path: Path) -> None:
+    token_file = tmp_path / "tablet-token"
+    cmd = [sys.executable, "-m", "mini_hw.cli", "tablet", "--port", "0", "--duration", "0.2", "--qr",
+           "--token-file", str(token_file)]  # fmt: skip
+    urls = []
+    for _ in range(2):
+        done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=60, check=True)
+        urls.append(done.stdout.split()[1])
+        assert "\u2580" in done.stderr or "\u2584" in done.stderr or "\u2588" in done.stderr  # the QR's blocks
+    token = token_file.read_text().strip()
+    assert all(u.endswith(f"?token={token}") for u in urls)
+    assert token_file.stat().st_mode & 0o077 == 0  # only the robot's user may read it

@@ -213,7 +213,8 @@ def _free_port() -> int:
 
 def test_page_reconnects_after_the_robot_restarts(browser: Any, media_dir: Path) -> None:
     port = _free_port()
-    first = BrowserWebTablet(WebTabletParams(port=port, media_dir=str(media_dir)))
+    token = "kiosk-token-kept-in-token-file"  # as with token_file: the same across restarts
+    first = BrowserWebTablet(WebTabletParams(port=port, media_dir=str(media_dir), token=token))
     first.browser = browser
     first.open()
     first.show_text("before")
@@ -224,7 +225,7 @@ def test_page_reconnects_after_the_robot_restarts(browser: Any, media_dir: Path)
         lambda d: d.execute_script("return document.body.dataset.connected") == "false",
         "the page to notice the robot is gone",
     )
-    second = WebTablet(WebTabletParams(port=port, media_dir=str(media_dir)))  # no browser.get: the page retries
+    second = WebTablet(WebTabletParams(port=port, media_dir=str(media_dir), token=token))  # the page retries
     second.open()
     try:
         cid = second.show_question("after?", ["yes", "no"])

@@ -45,7 +45,9 @@ def tablet(media_dir: Path, clock: SimulatedClock) -> Iterator[WebTablet]:
 
 
 def get(tablet: WebTablet, path: str, headers: dict[str, str] | None = None) -> tuple[int, dict[str, str], bytes]:
-    req = urllib.request.Request(tablet.url + path.lstrip("/"), headers=headers or {})
+    """GET with the pairing token, as the page sends it."""
+    sent = {"X-Mini-Token": tablet.token, **(headers or {})}
+    req = urllib.request.Request(tablet.base_url + path.lstrip("/"), headers=sent)
     try:
         with urllib.request.urlopen(req, timeout=10) as r:
             return r.status, dict(r.headers), r.read()
@@ -56,7 +58,10 @@ def get(tablet: WebTablet, path: str, headers: dict[str, str] | None = None) -> 
 def post(tablet: WebTablet, path: str, body: Any, raw: bytes | None = None) -> tuple[int, dict[str, Any]]:
     data = raw if raw is not None else json.dumps(body).encode()
     req = urllib.request.Request(
-        tablet.url + path.lstrip("/"), data=data, method="POST", headers={"Content-Type": "application/json"}
+        tablet.base_url + path.lstrip("/"),
+        data=data,
+        method="POST",
+        headers={"Content-Type": "application/json", "X-Mini-Token": tablet.token},
     )
     try:
         with urllib.request.urlopen(req, timeout=10) as r:
@@ -78,7 +83,9 @@ def test_page_and_static_files(tablet: WebTablet) -> None:
     page = body.decode()
     assert "<title>Mini &lt;test&gt;</title>" in page  # the title is escaped
     assert "default-src 'self'" in headers["Content-Security-Policy"]
-    assert "http" not in page.replace(tablet.url, "").lower().replace("http-equiv", "")  # no CDN
+    assert "frame-ancestors 'none'" in headers["Content-Security-Policy"]
+    assert headers["Referrer-Policy"] == "no-referrer"  # the page's URL holds the token
+    assert "http" not in page.lower().replace("http-equiv", "")  # no CDN
     for name, ctype in (("tablet.js", "text/javascript"), ("tablet.css", "text/css")):
         status, headers, body = get(tablet, f"/static/{name}")
         assert status == 200 and headers["Content-Type"].startswith(ctype) and len(body) > 100
@@ -87,7 +94,8 @@ def test_page_and_static_files(tablet: WebTablet) -> None:
 
 
 def test_url_has_the_real_port(tablet: WebTablet) -> None:
-    assert tablet.url.startswith("http://127.0.0.1:") and not tablet.url.endswith(":0/")
+    assert tablet.base_url.startswith("http://127.0.0.1:") and not tablet.base_url.endswith(":0/")
+    assert tablet.url == f"{tablet.base_url}?token={tablet.token}" and len(tablet.token) >= 32
 
 
 def test_content_of_each_kind(tablet: WebTablet) -> None:
@@ -138,13 +146,13 @@ def test_long_poll_times_out_with_the_same_screen(media_dir: Path) -> None:
 def test_close_wakes_long_polls_and_stops_the_server(media_dir: Path) -> None:
     t = WebTablet(WebTabletParams(port=0, media_dir=str(media_dir), poll_timeout_s=60))
     t.open()
-    url = t.url
+    url, token = t.base_url, t.token
     v = content(t)["version"]
     _wait_until(lambda: t.requests_in_progress == 0)
     answers: list[int] = []
 
     def poll() -> None:
-        with urllib.request.urlopen(f"{url}api/content?since={v}", timeout=10) as r:
+        with urllib.request.urlopen(f"{url}api/content?since={v}&token={token}", timeout=10) as r:
             answers.append(r.status)
 
     poller = threading.Thread(target=poll)
@@ -279,9 +287,9 @@ def test_unknown_endpoint_and_bad_since(tablet: WebTablet) -> None:
 
 
 def test_missing_content_length_is_refused(tablet: WebTablet) -> None:
-    host, port = tablet.url[len("http://") :].rstrip("/").split(":")
+    host, port = tablet.base_url[len("http://") :].rstrip("/").split(":")
     with socket.create_connection((host, int(port)), timeout=5) as s:
-        s.sendall(b"POST /api/touch HTTP/1.0\r\n\r\n")
+        s.sendall(f"POST /api/touch HTTP/1.0\r\nHost: {host}\r\nX-Mini-Token: {tablet.token}\r\n\r\n".encode())
         reply = s.makefile("rb").read()
     assert reply.startswith(b"HTTP/1.0 411") and b"Content-Length" in reply
 
@@ -368,9 +376,9 @@ def test_media_path_traversal_is_refused(tablet: WebTablet, media_dir: Path, pat
     if not (media_dir / "link").exists():
         os.symlink(media_dir.parent, media_dir / "link")
         os.symlink(secret, media_dir / "escape.txt")
-    host, port = tablet.url[len("http://") :].rstrip("/").split(":")
+    host, port = tablet.base_url[len("http://") :].rstrip("/").split(":")
     with socket.create_connection((host, int(port)), timeout=5) as s:  # raw: urllib would normalise the path
-        s.sendall(f"GET {path} HTTP/1.0\r\n\r\n".encode())
+        s.sendall(f"GET {path} HTTP/1.0\r\nHost: {host}\r\nX-Mini-Token: {tablet.token}\r\n\r\n".encode())
         reply = s.makefile("rb").read()
     assert reply.startswith(b"HTTP/1.0 404"), reply[:80]
     assert b"top secret" not in reply
@@ -417,7 +425,7 @@ def test_health_follows_the_browser(media_dir: Path, clock: SimulatedClock) -> N
     assert t.health().detail == "closed"
     with t:
         h = t.health()
-        assert not h.ok and "no browser has opened" in h.detail and t.url in h.detail
+        assert not h.ok and "no browser has opened" in h.detail and t.base_url in h.detail
         content(t, "?client=page1")
         # the handler thread finishes its bookkeeping just after the reply reached us
         _wait_until(lambda: t.requests_in_progress == 0)
@@ -468,17 +476,18 @@ def test_server_failure_reaches_the_caller(tablet: WebTablet, monkeypatch: pytes
     assert any("stopped" in str(f) for f in tablet.poll_faults())
 
 
-def test_handler_bug_is_a_500_and_a_fault(tablet: WebTablet, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_handler_bug_is_a_503_counted_and_no_fault_of_the_robot(
+    tablet: WebTablet, monkeypatch: pytest.MonkeyPatch
+) -> None:
     cid = tablet.show_text("x")
 
-    def bug(body: dict[str, Any]) -> Any:
+    def bug(request: Any) -> Any:
         raise KeyError("oops")
 
-    monkeypatch.setattr(tablet, "_accept_touch", bug)
+    monkeypatch.setattr(tablet._board, "accept_touch", bug)
     status, answer = post(tablet, "/api/touch", {"content_id": cid, "x": 0.1, "y": 0.1})
-    assert status == 500 and "fault" in answer["error"]
-    (fault,) = tablet.poll_faults()
-    assert "request handler failed" in str(fault) and "oops" in str(fault)
+    assert status == 503 and "handler error" in answer["error"]
+    assert tablet.handler_errors == 1 and tablet.poll_faults() == []
     monkeypatch.undo()
     assert post(tablet, "/api/touch", {"content_id": cid, "x": 0.1, "y": 0.1})[0] == 200
 
@@ -497,7 +506,12 @@ def test_reopen_resets_counters_and_keeps_ids_increasing(tablet: WebTablet) -> N
 @pytest.mark.parametrize(
     ("table", "message"),
     [
-        ({"port": 70000}, "port must be in 0-65535"),
+        ({"port": 70000}, r"port: must be in \[0, 65535\]"),
+        ({"port": 2**80}, r"port: must be in \[0, 65535\], got an integer of 25 digits"),
+        ({"poll_timeout_s": float("inf")}, "poll_timeout_s: must be a finite number"),
+        ({"token": "short"}, "token must be 16-128 characters"),
+        ({"token": "é" * 20}, "token must be made of"),
+        ({"allowed_hosts": ["evil example"]}, "is not a host name"),
         ({"port": "80"}, "expected an integer"),
         ({"poll_timeout_s": 0}, "poll_timeout_s"),
         ({"connected_timeout_s": -1}, "connected_timeout_s"),
@@ -526,7 +540,7 @@ def test_registered_as_tablet_driver_web(tmp_path: Path, media_dir: Path) -> Non
     [b"DELETE /api/content HTTP/1.0\r\n\r\n", b"GARBAGE\r\n\r\n", b"GET / HTTP/9.9\r\n\r\n"],
 )
 def test_malformed_requests_are_refused_and_counted(tablet: WebTablet, request_bytes: bytes) -> None:
-    host, port = tablet.url[len("http://") :].rstrip("/").split(":")
+    host, port = tablet.base_url[len("http://") :].rstrip("/").split(":")
     with socket.create_connection((host, int(port)), timeout=5) as s:
         s.sendall(request_bytes)
         reply = s.makefile("rb").read()
