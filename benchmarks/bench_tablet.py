@@ -105,7 +105,9 @@ def main() -> int:
         posts = []
         for _ in range(args.posts):
             t0 = time.perf_counter()
-            req = urllib.request.Request(tablet.url + "api/touch", data=body, method="POST")
+            req = urllib.request.Request(
+                tablet.base_url + "api/touch", data=body, method="POST", headers={"X-Mini-Token": tablet.token}
+            )
             urllib.request.urlopen(req, timeout=10).read()
             posts.append(time.perf_counter() - t0)
         assert len(tablet.poll_events()) == args.posts
