@@ -89,6 +89,11 @@ def load_config(path: str | Path | None = None) -> RobotConfig:
         raise ConfigError(f"cannot read: {exc.strerror or exc}", file=source) from None
     except ValueError as exc:  # a path with a NUL character
         raise ConfigError(f"cannot read: {exc}", file=source) from None
+    return parse_config_bytes(raw, source=source)
+
+
+def parse_config_bytes(raw: bytes, *, source: str = "<inline>") -> RobotConfig:
+    """Validate a config file's bytes (UTF-8 TOML, at most :data:`MAX_CONFIG_BYTES`)."""
     if len(raw) > MAX_CONFIG_BYTES:
         raise ConfigError(f"too large (more than {MAX_CONFIG_BYTES} bytes): not a config file", file=source)
     try:

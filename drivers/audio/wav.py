@@ -90,6 +90,11 @@ def read_wav(path: str | Path) -> tuple[Int16Array, int]:
         raise WavError(f"{name}: cannot read: {exc.strerror or exc}") from None
     except ValueError as exc:  # a path with a NUL character
         raise WavError(f"{name}: cannot read: {exc}") from None
+    return decode_wav(blob, name)
+
+
+def decode_wav(blob: bytes, name: str = "<bytes>") -> tuple[Int16Array, int]:
+    """:func:`read_wav` of a file's bytes (``name`` is what errors call it)."""
     fmt, data = parse_wav(blob, name)
     return _to_mono_int16(fmt, data), fmt.rate
 
@@ -173,7 +178,8 @@ def _parse_fmt(body: bytes, name: str) -> WavFormat:
 def _to_mono_int16(fmt: WavFormat, data: bytes) -> Int16Array:
     """Decode whole frames to int16, averaging channels (at most a few copies of the data's size)."""
     if fmt.tag == WAVE_FORMAT_IEEE_FLOAT:
-        floats = np.frombuffer(data, dtype="<f4" if fmt.bits == 32 else "<f8").astype(np.float64)
+        with np.errstate(invalid="ignore", over="ignore"):  # NaN and infinite samples are mapped below
+            floats = np.frombuffer(data, dtype="<f4" if fmt.bits == 32 else "<f8").astype(np.float64)
         floats = np.nan_to_num(floats, nan=0.0, posinf=1.0, neginf=-1.0)
         samples = np.clip(floats, -1.0, 1.0) * 32767.0
     elif fmt.bits == 8:

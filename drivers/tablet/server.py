@@ -148,6 +148,16 @@ class _Handler(http.server.BaseHTTPRequestHandler):
     timeout = None  # setup() applies the site's client_timeout_s
     server_version = "MiniTablet/2"
     sys_version = ""
+    default_request_version = "HTTP/1.0"  # so that even an unparsable request gets a status line
+
+    def parse_request(self) -> bool:
+        if not super().parse_request():
+            return False
+        if self.request_version == "HTTP/0.9":  # "GET /path": no headers, so no Host, no token
+            self.request_version = "HTTP/1.0"
+            self.send_error(400, "HTTP/0.9 requests are not served")
+            return False
+        return True
 
     def setup(self) -> None:
         timeout = self.server.site.client_timeout_s
