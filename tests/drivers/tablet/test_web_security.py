@@ -261,3 +261,17 @@ def test_a_handler_bug_leaves_the_robot_faultless(tablet: WebTablet, monkeypatch
     monkeypatch.setattr(tablet._board, "wait_screen", bug)
     assert request(tablet, "GET", "/api/content", good(tablet)) == 503
     assert tablet.handler_errors == 1 and tablet.poll_faults() == [] and tablet.health().detail
+
+
+def test_the_robot_config_serves_the_network_only_with_a_kept_token() -> None:
+    from mini_hw.config import load_config
+
+    params = load_config(Path(__file__).resolve().parents[3] / "configs" / "mini.toml").devices["tablet"].params
+    assert params.host == "0.0.0.0" and params.token_file
+
+
+def test_listening_on_every_address_still_needs_the_token(media_dir: Path) -> None:
+    with WebTablet(WebTabletParams(host="0.0.0.0", port=0, media_dir=str(media_dir))) as t:
+        assert isinstance(t, WebTablet)
+        assert request(t, "GET", "/api/content", {"Host": "127.0.0.1"}) == 401
+        assert request(t, "GET", "/api/content", good(t)) == 200
