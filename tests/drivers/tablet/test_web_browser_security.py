@@ -95,7 +95,8 @@ def test_a_cross_origin_post_with_the_token_header_is_stopped_by_the_preflight(
     pages["/attack.html"] = (
         "<!doctype html><body><script>"
         f"fetch({json.dumps(tablet.base_url + 'api/choice')}, {{method: 'POST', headers: "
-        f"{{'Content-Type': 'application/json', 'X-Mini-Token': {json.dumps(tablet.token)}}}, body: {json.dumps(body)}}})"
+        f"{{'Content-Type': 'application/json', 'X-Mini-Token': {json.dumps(tablet.token)}}}, "
+        f"body: {json.dumps(body)}}})"
         ".then(() => { document.title = 'answered'; }, () => { document.title = 'blocked'; });"
         "</script></body>"
     )
