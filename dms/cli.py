@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from mini_hw.cli.argtypes import non_negative_float
+from mini_hw.cli.argtypes import finite_float
 
 EXIT_USAGE = 2
 
@@ -26,7 +26,7 @@ def register(sub: Any) -> None:
     run = dms_sub.add_parser("run", help="run the loop on the robot of a config (camera perception), on the wall clock")
     run.add_argument("--config", metavar="FILE", help="robot config (default: every device a fake)")
     run.add_argument(
-        "--duration", type=non_negative_float, metavar="S", help="stop after S seconds (default: until Ctrl-C)"
+        "--duration", type=finite_float, metavar="S", help="stop after S seconds (default: until Ctrl-C)"
     )
     run.add_argument(
         "--db", metavar="FILE", default="mini-dms.sqlite", help="learning database (default ./mini-dms.sqlite)"
@@ -36,7 +36,7 @@ def register(sub: Any) -> None:
     )
     run.add_argument("--seed", type=int, help="seed of the action selection (default: random)")
     run.add_argument(
-        "--save-every", type=non_negative_float, default=60.0, metavar="S", help="save the learning every S s"
+        "--save-every", type=finite_float, default=60.0, metavar="S", help="save the learning every S s"
     )
     run.add_argument("--verbose", action="store_true", help="print every decision")
     run.set_defaults(func=run_dms_cmd)

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from hal_fakes.world.scene import SceneState
-from mini_hw.cli.argtypes import finite_float, non_negative_float
+from mini_hw.cli.argtypes import finite_float
 
 _DEFAULT_DISTANCE = {"far": 3.0, "near": 0.5, "away": 3.0}
 
@@ -95,7 +95,7 @@ def register(sub: Any) -> None:
     r.set_defaults(func=run_render)
     u = psub.add_parser("run", help="run the detector on a scripted timeline of scenes")
     u.add_argument("timeline", help='e.g. "0=absent,15=far:3,40=near:0.5,80=absent"')
-    u.add_argument("--seconds", type=non_negative_float, default=60.0, help="simulated duration (default 60)")
+    u.add_argument("--seconds", type=finite_float, default=60.0, help="simulated duration (default 60)")
     u.add_argument("--fps", type=finite_float, default=30.0, help="camera frame rate processed (default 30)")
     u.add_argument("--seed", type=int, default=0)
     u.add_argument("--chair", action="store_true", help="put a static chair in the room")

@@ -272,7 +272,7 @@ def test_protocol1_ax_series_end_to_end(tmp_path: Path) -> None:
         ({"port": 3}, "expected a string"),
         ({"ids": {"base": 1, "left_arm": 1, "right_arm": 3, "head_pan": 4, "head_tilt": 5}}, "already used"),
         ({"ids": {"base": 1}}, "have no servo id"),
-        ({"directions": {"base": 2}}, "must be 1 or -1"),
+        ({"directions": {"base": 2}}, r"directions.base.: must be in \[-1, 1\]"),
         ({"model": "mx-64"}, "unknown servo model"),
         ({"offsets_deg": {"base": 150.0}}, "outside 0-4095"),
         ({"joints": {"base": {"min_deg": -200.0, "max_deg": 0.0}}, "ids": {"base": 1}}, "outside 0-4095"),

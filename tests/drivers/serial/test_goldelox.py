@@ -318,7 +318,7 @@ def test_emulator_parser_never_crashes(data: bytes) -> None:
         ({"left_port": "/dev/a", "right_port": "/dev/a"}, "the same"),
         ({"run_baudrate": 12345}, "not a rate"),
         ({"commands": "diablo"}, "unknown command set"),
-        ({"contrast": 99}, "0-15"),
+        ({"contrast": 99}, r"contrast.: must be in \[0, 15\]"),
     ],
 )
 def test_config_errors(table: dict[str, object], message: str) -> None:
