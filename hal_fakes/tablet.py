@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Annotated
 
 from hal_fakes.base import FakeDevice
 from hal_fakes.faults import FakeParams
@@ -19,6 +20,7 @@ from mini_hw.devices.tablet import (
 )
 from mini_hw.errors import InvalidCommandError
 from mini_hw.events import EventQueue
+from mini_hw.params import Between
 
 
 @dataclass(frozen=True)
@@ -27,8 +29,8 @@ class FakeTabletParams(FakeParams):
     web tablet). The fake has no files: any path with a listed extension is shown."""
 
     media_types: dict[str, tuple[str, ...]] = field(default_factory=lambda: dict(DEFAULT_MEDIA_TYPES))
-    max_options: int = 8
-    max_text_chars: int = 500
+    max_options: Annotated[int, Between(1, 64)] = 8
+    max_text_chars: Annotated[int, Between(1, 100_000)] = 500
 
     def __post_init__(self) -> None:
         self.to_info()  # raises ValueError for values no tablet could have

@@ -42,13 +42,10 @@ from mini_hw.clock import Clock
 from mini_hw.device import DeviceHealth
 from mini_hw.devices.tablet import (
     ImageContent,
-    MenuContent,
-    QuestionContent,
     Tablet,
     TabletContent,
     TabletEvent,
     TabletInfo,
-    TextContent,
     VideoContent,
 )
 from mini_hw.errors import DeviceClosedError, DeviceInitError, DeviceOperationError, InvalidCommandError

@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import types
 import typing
+from importlib import metadata
 from pathlib import Path
 from typing import Annotated, Any, Union, get_args, get_origin
 
@@ -25,13 +26,16 @@ from mini_hw.config import load_config, parse_config
 from mini_hw.errors import ConfigError
 from mini_hw.params import Between, param_hints
 from mini_hw.registry import all_drivers, load_driver
+from mini_hw.resources import ENTRY_POINT_GROUP as RESOURCE_GROUP
+from mini_hw.resources import load_resource_type
 
 SECTION_CLASSES: tuple[type, ...] = (DmsParams, SimParams, PerceptionParams, RenderParams, SegmenterParams)
 
 
 def params_classes() -> list[type]:
-    """Every Params dataclass reachable from the drivers and the sections, each once."""
+    """Every Params dataclass reachable from the drivers, the shared resources and the sections."""
     roots = [load_driver(kind, name).Params for kind, drivers in all_drivers().items() for name in drivers]
+    roots += [load_resource_type(ep.name).Params for ep in metadata.entry_points(group=RESOURCE_GROUP)]
     seen: list[type] = []
     todo = [*roots, *SECTION_CLASSES]
     while todo:
@@ -73,6 +77,7 @@ def unranged_numbers(hint: Any, where: str) -> list[str]:
 def test_the_walk_finds_the_drivers_and_the_sections() -> None:
     names = {cls.__name__ for cls in params_classes()}
     assert {"DynamixelParams", "GoldeloxParams", "DmsParams", "DriveParams", "UserProfile", "JointConfig"} <= names
+    assert "BodyBoardParams" in names  # a shared resource's
     assert len(names) >= 30
 
 
@@ -104,7 +109,6 @@ HOSTILE = [
     ("speaker", {"driver": "fake", "sound_durations": {"snore": float("nan")}}, "sound_durations.snore"),
     ("speaker", {"driver": "fake", "words_per_minute": float("-inf")}, "words_per_minute"),
     ("voice", {"driver": "webrtcvad", "queue_s": 1e300}, "queue_s"),
-    ("touch", {"driver": "bodyboard", "heartbeat_timeout_s": float("inf")}, "heartbeat_timeout_s"),
     ("tablet", {"driver": "web", "port": 2**70}, "port"),
     ("tablet", {"driver": "web", "media_dir": "a\x00b"}, "media_dir"),
 ]
@@ -135,6 +139,13 @@ def test_hostile_section_numbers_are_one_line(section: str, cls: type, table: di
     with pytest.raises(ConfigError) as info:
         cfg.section(section, cls)
     assert str(info.value).startswith(f"robot.toml [{section}] key {key!r}: must be"), str(info.value)
+
+
+def test_hostile_resource_numbers_are_one_line() -> None:
+    table = {"resources": {"bodyboard": {"type": "bodyboard", "heartbeat_timeout_s": float("inf")}}}
+    with pytest.raises(ConfigError) as info:
+        parse_config(table, source="robot.toml")
+    assert "key 'heartbeat_timeout_s': must be a finite number, got inf" in str(info.value)
 
 
 def test_a_file_where_a_directory_belongs_is_refused(tmp_path: Path) -> None:
