@@ -36,6 +36,7 @@ def params_classes() -> list[type]:
     """Every Params dataclass reachable from the drivers, the shared resources and the sections."""
     roots = [load_driver(kind, name).Params for kind, drivers in all_drivers().items() for name in drivers]
     roots += [load_resource_type(ep.name).Params for ep in metadata.entry_points(group=RESOURCE_GROUP)]
+    roots += [spec.params for spec in behaviour_specs().values()]  # [dms.behaviours.<action>]
     seen: list[type] = []
     todo = [*roots, *SECTION_CLASSES]
     while todo:
@@ -77,7 +78,7 @@ def unranged_numbers(hint: Any, where: str) -> list[str]:
 def test_the_walk_finds_the_drivers_and_the_sections() -> None:
     names = {cls.__name__ for cls in params_classes()}
     assert {"DynamixelParams", "GoldeloxParams", "DmsParams", "DriveParams", "UserProfile", "JointConfig"} <= names
-    assert "BodyBoardParams" in names  # a shared resource's
+    assert {"BodyBoardParams", "SleepParams", "PlayGameParams"} <= names  # a resource's, the behaviours'
     assert len(names) >= 30
 
 
