@@ -33,97 +33,19 @@ import threading
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 
 from drivers.audio.wav import WavError, read_wav, write_wav
+from drivers.speaker.mouth import mouth_track
+from drivers.speaker.params import BUILTIN_SOUNDS, SOUND_SUFFIXES, EspeakParams
+from drivers.speaker.tools import check_voice, espeak_languages, find_player
 from mini_hw.clock import Clock
 from mini_hw.device import DeviceHealth
-from mini_hw.devices.leds import MOUTH_LEDS
 from mini_hw.devices.speaker import Speaker, SpeakerInfo
 from mini_hw.errors import DeviceInitError, DeviceOperationError, HalError, InvalidCommandError
-from mini_hw.params import Between, PathSpec
 from mini_hw.worker import BackgroundWorker
-
-BUILTIN_SOUNDS: dict[str, Path] = {"snore": Path(__file__).parent / "data" / "snore.wav"}
-"""Sounds every espeak speaker has, shipped with the package (``data/SOURCE.txt``): the DMS's Sleep
-behaviour plays ``snore``. A configured sound of the same name replaces the built-in one."""
-
-SOUND_SUFFIXES = (".wav", ".ogg", ".oga", ".flac", ".mp3", ".opus")
-"""Files of ``sounds_dir`` with these extensions are sounds ``play()`` knows by their file name."""
-
-DEFAULT_PLAYERS: tuple[tuple[str, ...], ...] = (
-    ("paplay", "{file}"),
-    ("aplay", "-q", "{file}"),
-    ("play", "-q", "{file}"),
-)
-"""Tried in this order when ``player`` is not configured."""
-
-
-@dataclass(frozen=True)
-class EspeakParams:
-    language: str = "es"
-    """Language of ``say()`` when the caller gives none."""
-    voices: dict[str, str] = field(default_factory=lambda: {"es": "es", "en": "en-us"})
-    """espeak-ng voice for each language code (``espeak-ng --voices`` lists them); a language
-    espeak-ng has but this does not name is spoken with espeak-ng's voice of that name."""
-    speed_wpm: Annotated[int, Between(80, 450)] = 150
-    pitch: Annotated[int, Between(0, 99)] = 50
-    """0-99."""
-    amplitude: Annotated[int, Between(0, 200)] = 100
-    """0-200."""
-    espeak: Annotated[str, PathSpec("file")] = "espeak-ng"
-    """The espeak-ng executable (name on PATH or a path)."""
-    player: list[str] | None = None
-    """Player command; ``{file}`` is replaced by the WAV path (appended if absent).
-    None: the first of paplay, aplay, sox ``play`` found on PATH."""
-    check_device: bool = True
-    """At open, play 50 ms of silence through the player, so a missing audio device is reported then."""
-    sounds: dict[str, Annotated[str, PathSpec("file")]] = field(default_factory=dict)
-    """Named sounds for ``play(name)``: name -> file (relative paths are under ``sounds_dir``)."""
-    sounds_dir: Annotated[str, PathSpec("dir")] = "."
-    """Where named sounds are; every audio file in it can also be played by its file name."""
-    mouth: bool = True
-    """Drive the attached mouth LEDs with the loudness of the audio."""
-    mouth_fps: Annotated[float, Between(1, 100)] = 25.0
-    mouth_range_db: Annotated[float, Between(0, 120, open_lo=True)] = 30.0
-    """Loudness range mapped onto the 8 mouth LEDs, below the loudest frame."""
-    synth_timeout_s: Annotated[float, Between(0, 600, open_lo=True)] = 20.0
-
-    def __post_init__(self) -> None:
-        if not self.voices:
-            raise ValueError("voices must map at least one language to an espeak-ng voice")
-        if self.language not in self.voices:
-            raise ValueError(f"language {self.language!r} has no voice (voices: {', '.join(self.voices)})")
-        if not 80 <= self.speed_wpm <= 450:
-            raise ValueError(f"speed_wpm must be in 80-450, got {self.speed_wpm}")
-        if not 0 <= self.pitch <= 99:
-            raise ValueError(f"pitch must be in 0-99, got {self.pitch}")
-        if not 0 <= self.amplitude <= 200:
-            raise ValueError(f"amplitude must be in 0-200, got {self.amplitude}")
-        if self.player is not None and not self.player:
-            raise ValueError("player must be a non-empty command list (or absent)")
-        if not 1 <= self.mouth_fps <= 100:
-            raise ValueError(f"mouth_fps must be in 1-100, got {self.mouth_fps}")
-        if not self.mouth_range_db > 0:
-            raise ValueError(f"mouth_range_db must be > 0, got {self.mouth_range_db}")
-
-
-def mouth_track(samples: npt.NDArray[np.int16], rate: int, fps: float, range_db: float) -> list[int]:
-    """Mouth level (0-8) for each 1/fps of audio: RMS loudness, relative to the loudest frame."""
-    hop = max(1, int(rate / fps))
-    n = len(samples) // hop
-    if n == 0:
-        return []
-    x = samples[: n * hop].astype(np.float64).reshape(n, hop)
-    db = 10 * np.log10((x**2).mean(axis=1) + 1e-9)
-    top = float(db.max())
-    if top < 10 * np.log10(1e-9) + 1:  # digital silence
-        return [0] * n
-    levels = np.clip((db - (top - range_db)) / range_db, 0.0, 1.0) * MOUTH_LEDS
-    return [int(v) for v in np.round(levels)]
 
 
 @dataclass
@@ -179,12 +101,12 @@ class EspeakSpeaker(Speaker):
                 self.name, f"{p.espeak!r} not found: install espeak-ng (Debian: apt install espeak-ng)"
             )
         self._espeak = espeak
-        self._player = self._find_player()
+        self._player = find_player(self.params.player, self.name)
         self._tmp = tempfile.TemporaryDirectory(prefix="mini-speaker-")
         try:
             for language, voice in p.voices.items():
-                self._check_voice(language, voice)
-            languages = sorted(set(p.voices) | self._espeak_languages())
+                check_voice(self._espeak, Path(self._tmp.name), language, voice, self.name)
+            languages = sorted(set(p.voices) | espeak_languages(self._espeak, self.name))
             self._info = SpeakerInfo(tuple(languages), p.language, self._find_sounds())
             if p.check_device:
                 self._check_device()
@@ -196,45 +118,6 @@ class EspeakSpeaker(Speaker):
         self._mouth_failed = False
         self._worker = BackgroundWorker(self.name, self._step, on_error=self._on_worker_error)
         self._worker.start()
-
-    def _find_player(self) -> list[str]:
-        candidates = [tuple(self.params.player)] if self.params.player else list(DEFAULT_PLAYERS)
-        for argv in candidates:
-            if shutil.which(argv[0]):
-                cmd = list(argv)
-                if not any("{file}" in a for a in cmd):
-                    cmd.append("{file}")
-                return cmd
-        if self.params.player:
-            raise DeviceInitError(self.name, f"audio player {self.params.player[0]!r} not found on PATH")
-        raise DeviceInitError(
-            self.name, "no audio player found (paplay, aplay or play): install alsa-utils, pulseaudio-utils or sox"
-        )
-
-    def _check_voice(self, language: str, voice: str) -> None:
-        assert self._tmp is not None
-        out = Path(self._tmp.name) / "voice-check.wav"
-        result = subprocess.run(
-            [self._espeak, "-v", voice, "-w", str(out), "--", "a"], capture_output=True, timeout=10, check=False
-        )
-        if result.returncode != 0:
-            detail = result.stderr.decode(errors="replace").strip().splitlines()
-            raise DeviceInitError(
-                self.name,
-                f"espeak-ng has no voice {voice!r} for language {language!r}"
-                f" ({detail[-1] if detail else f'exit {result.returncode}'}); see espeak-ng --voices",
-            )
-
-    def _espeak_languages(self) -> set[str]:
-        """The language codes espeak-ng has a voice for (second column of ``--voices``)."""
-        try:
-            result = subprocess.run([self._espeak, "--voices"], capture_output=True, timeout=10, check=False)
-        except (OSError, subprocess.TimeoutExpired) as exc:
-            raise DeviceInitError(self.name, f"cannot list espeak-ng's voices: {exc}") from exc
-        if result.returncode != 0:
-            raise DeviceInitError(self.name, f"espeak-ng --voices exited with {result.returncode}")
-        lines = result.stdout.decode(errors="replace").splitlines()[1:]
-        return {fields[1] for fields in (line.split() for line in lines) if len(fields) >= 2}
 
     def _find_sounds(self) -> tuple[str, ...]:
         """The configured sound names (each file must exist) and the audio files of ``sounds_dir``."""
