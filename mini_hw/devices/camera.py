@@ -31,6 +31,8 @@ class CameraInfo:
     """Horizontal and vertical field of view of the colour sensor, degrees."""
     depth_range_mm: tuple[int, int] = (200, 1500)
     """Closest and farthest distance the depth sensor measures reliably, millimetres."""
+    has_depth: bool = True
+    """False for a colour-only camera: its depth and confidence are all 0 (no reading)."""
 
 
 @dataclass(frozen=True, eq=False)

@@ -30,7 +30,10 @@ class CameraContract(DeviceContract):
     def test_frames_carry_real_content(self, device: Camera) -> None:
         frame = device.read(timeout=2.0)
         assert frame.color.std() > 1.0, "the colour image is blank"
-        assert np.count_nonzero(frame.depth) > 0, "the depth map has no valid reading"
+        if device.info.has_depth:
+            assert np.count_nonzero(frame.depth) > 0, "the depth map has no valid reading"
+        else:
+            assert not frame.depth.any() and not frame.confidence.any(), "a colour-only camera reports depth"
 
     def test_frame_numbers_and_timestamps_increase(self, device: Camera) -> None:
         frames = [device.read(timeout=2.0) for _ in range(4)]
