@@ -29,6 +29,7 @@ import numpy as np
 import numpy.typing as npt
 
 from mini_hw.devices.camera import CameraInfo, RGBDFrame
+from mini_hw.params import build_params
 
 TOPICS = ("/camera/color", "/camera/depth", "/camera/confidence")
 CHUNK_BYTES = 256 * 1024
@@ -107,7 +108,9 @@ class RecordingWriter:
     def __enter__(self) -> RecordingWriter:
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
         self.close()
 
 
@@ -133,7 +136,7 @@ def read_info(path: str | Path) -> CameraInfo:
             for record in NonSeekingReader(f).iter_metadata():
                 if record.name == "camera_info":
                     values = {k: json.loads(v) for k, v in record.metadata.items()}
-                    return CameraInfo(**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
+                    return build_params(CameraInfo, values)
     except OSError as exc:
         raise RecordingError(f"{path}: cannot read: {exc.strerror or exc}") from None
     except Exception as exc:  # the mcap reader's own errors for a damaged file
