@@ -1,0 +1,1 @@
+"""Intel RealSense D4xx through librealsense's Python wrapper (``pip install "mini-hw[realsense]"``)."""
