@@ -8,7 +8,7 @@ following ones and the trace keeps one row per period.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 from mini_hw.clock import Clock, SimulatedClock
 
@@ -26,11 +26,15 @@ def sleep_until(clock: Clock, t: float) -> None:
     clock.sleep(max(0.0, t - clock.now()))
 
 
-def tick_times(clock: Clock, period: float, duration_s: float | None = None) -> Iterator[float]:
+def tick_times(
+    clock: Clock, period: float, duration_s: float | None = None, *, idle: Callable[[float], None] | None = None
+) -> Iterator[float]:
     """Yield the clock time at each tick, ``period`` apart, for ``duration_s`` (None: forever).
 
     The first tick is now; the generator sleeps until the next grid time when it is resumed, so the
-    caller's work between two ticks counts toward the period.
+    caller's work between two ticks counts toward the period. ``idle(t)``, when given, is called
+    first with the next grid time: work that fills the wait (the camera detector processing frames
+    at the camera's rate); it may end a little after ``t``, and the grid is kept all the same.
     """
     if not period > 0:
         raise ValueError(f"the tick period must be > 0 s, got {period}")
@@ -40,4 +44,6 @@ def tick_times(clock: Clock, period: float, duration_s: float | None = None) -> 
     while until is None or clock.now() < until - EPSILON_S:
         yield clock.now()
         n += 1
+        if idle is not None:
+            idle(start + n * period)
         sleep_until(clock, start + n * period)

@@ -2,7 +2,8 @@
 
 :func:`run_on_robot` is what ``mini dms run`` does: it loads the learning of the stored users,
 ticks a :class:`~dms.loop.DmsLoop` at ``tick_s`` on the robot's clock for ``duration_s`` (or until
-interrupted), saves the learning every ``save_every_s`` and when it stops — also on Ctrl-C or an
+interrupted) — between ticks the camera detector processes every frame the camera gives —, saves
+the learning every ``save_every_s`` and when it stops — also on Ctrl-C or an
 error — and leaves the robot in its neutral look.
 """
 
@@ -44,8 +45,11 @@ def run_on_robot(
     loop = DmsLoop(robot, source, params, policies=book, user_id=user_id, rng=rng)
     clock = robot.clock
     next_save = clock.now() + save_every_s
+    # A source that works between ticks (the camera detector's ``run_until``) processes frames at
+    # the camera's rate while the loop waits, instead of one frame per tick.
+    run_until = getattr(source, "run_until", None)
     try:
-        for _ in tick_times(clock, params.tick_s, duration_s):
+        for _ in tick_times(clock, params.tick_s, duration_s, idle=run_until if callable(run_until) else None):
             record = loop.tick()
             if on_tick is not None:
                 on_tick(record)

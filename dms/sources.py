@@ -9,7 +9,7 @@ never imports the simulator.
 
 from __future__ import annotations
 
-from dms.perception import PerceptionParams, UserDetector, params_for_frame_rate
+from dms.perception import PAPER_FPS, PerceptionParams, UserDetector, params_for_frame_rate
 from dms.user_position import UserPositionSource
 from mini_hw.clock import Clock
 from mini_hw.robot import Robot
@@ -27,9 +27,11 @@ def make_position_source(
 ) -> UserPositionSource:
     """The position source ``kind`` (one of :data:`ROBOT_SOURCE_KINDS`) on ``robot``'s devices.
 
-    ``frame_rate`` is how many frames per second of clock time the detector will really process;
-    the frame-counted perception settings are adapted to it (:func:`params_for_frame_rate`).
-    The position tracker's confirmation delay is the ``[perception]`` table's ``confirm_s``.
+    ``frame_rate`` is how many frames per second of clock time the detector will really process
+    (default: the ``[perception]`` table's ``frame_rate_hz``, or the camera's own rate); the
+    frame-counted perception settings are adapted to it (:func:`params_for_frame_rate`). Between
+    the loop's ticks ``run_on_robot`` lets the detector process frames at that rate
+    (:meth:`UserDetector.run_until`). The tracker's confirmation delay is ``confirm_s``.
     """
     if kind != "camera":
         raise ValueError(
@@ -37,6 +39,10 @@ def make_position_source(
             "'oracle' reads a simulated world: mini sim)"
         )
     params = perception_params if perception_params is not None else PerceptionParams()
-    if frame_rate is not None:
-        params = params_for_frame_rate(params, frame_rate)
-    return UserDetector(robot.camera, params, clock=clock)
+    camera_fps = robot.camera.info.fps
+    rate = frame_rate if frame_rate is not None else (params.frame_rate_hz or camera_fps)
+    if rate != PAPER_FPS:
+        params = params_for_frame_rate(params, rate)
+    detector = UserDetector(robot.camera, params, clock=clock)
+    detector.rate_hz = rate if rate < camera_fps else None  # None: every frame, at the camera's pace
+    return detector

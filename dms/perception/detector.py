@@ -21,6 +21,7 @@ from dms.perception.fusion import FusionWindow
 from dms.perception.params import PerceptionParams
 from dms.user_position import Detection, PositionTracker, UserPosition
 from mini_hw.clock import Clock
+from mini_hw.device import DeviceHealth
 from mini_hw.devices.camera import Camera, RGBDFrame
 from mini_hw.errors import DeviceTimeoutError, FrameError, HalError
 from mini_hw.worker import BackgroundWorker
@@ -66,9 +67,15 @@ class UserDetector:
     as on the real DS325; on a :class:`~mini_hw.clock.SimulatedClock` that wait advances the clock.
 
     On the robot, where the decision loop ticks once a second but the camera gives 30 frames a
-    second, call :meth:`start`: a background thread then processes every frame, and
-    :meth:`read_position` only updates the tracker with the latest fused detection. A bug in the
-    thread (not a camera fault, which is counted) is re-raised by the next :meth:`read_position`.
+    second, the loop calls :meth:`run_until` while it waits for its next tick (``run_on_robot``
+    does): frames are then processed at the camera's rate (or ``rate_hz``), and
+    :meth:`read_position` only updates the tracker with the latest fused detection. :meth:`start`
+    does the same from a background thread, for a caller that cannot give the detector its idle
+    time; a bug in the thread (not a camera fault, which is counted) is re-raised by the next
+    :meth:`read_position`.
+
+    A colour-only camera (``camera.info.has_depth`` False) gets the face detector only;
+    :meth:`health` says so.
     """
 
     def __init__(
@@ -98,6 +105,47 @@ class UserDetector:
         fps = camera.info.fps
         self._read_timeout = p.read_timeout_s + (1.0 / fps if fps > 0 else 0.0)
         """One frame period plus the allowed lateness."""
+        self.faces_only = not camera.info.has_depth
+        self.rate_hz: float | None = None
+        """Frames per second :meth:`run_until` processes at most (None: as fast as the camera gives them)."""
+        self._paced = False
+        self._next_due: float | None = None
+
+    # -- the robot's pace ------------------------------------------------------------------
+    def run_until(self, until: float) -> int:
+        """Process frames at the camera's rate (at most ``rate_hz``) until the clock reaches ``until``.
+
+        Each read waits on the clock for the camera's next frame, so this is the camera's own pace;
+        the last read may end up to one frame period after ``until``. From the first call on,
+        :meth:`read_position` reads no frame itself. Returns the frames processed.
+        """
+        self._paced = True
+        done = 0
+        period = 1.0 / self.rate_hz if self.rate_hz else 0.0
+        while self.clock.now() < until:
+            if period:
+                due = self._next_due if self._next_due is not None else self.clock.now()
+                if due >= until:
+                    self.clock.sleep(until - self.clock.now())
+                    break
+                self.clock.sleep(due - self.clock.now())
+                self._next_due = max(due + period, self.clock.now() - period)
+            before = self.stats.timeouts + self.stats.camera_errors
+            self.step()
+            done += 1
+            if self.stats.timeouts + self.stats.camera_errors > before:
+                # A camera that fails at once (unplugged) must not spin a core: wait a little.
+                self.clock.sleep(min(max(self.params.read_timeout_s, 0.05), max(0.0, until - self.clock.now())))
+        return done
+
+    def health(self) -> DeviceHealth:
+        """Whether the detector gets frames, and what it runs on them."""
+        what = "faces only (the camera has no depth)" if self.faces_only else "body and face"
+        s = self.stats
+        detail = f"{what}; {s.frames} frames, {s.timeouts} timeouts, {s.camera_errors} camera errors"
+        if s.last_error:
+            detail += f"; last: {s.last_error}"
+        return DeviceHealth(s.frames > 0 or not (s.timeouts or s.camera_errors), detail)
 
     # -- background mode -------------------------------------------------------------------
     def start(self) -> None:
@@ -142,7 +190,7 @@ class UserDetector:
         detector in the background), then update the tracker at time ``now``."""
         if self._worker is not None:
             self._worker.raise_if_failed()
-        else:
+        elif not self._paced:
             for _ in range(self.params.frames_per_read):
                 self.step()
         return self.tracker.update(self.fusion.detection, now)
@@ -184,7 +232,7 @@ class UserDetector:
         try:
             depth = frame.depth
             conf = frame.confidence
-            body = self.body.update(depth, conf)
+            body = False if self.faces_only else self.body.update(depth, conf)
             faces = self.face.detect(frame.color)
         except FrameError as exc:
             self.stats.bad_frames += 1

@@ -148,6 +148,10 @@ class PerceptionParams:
     a timeout."""
     frames_per_read: Annotated[int, Between(1, 1000)] = 1
     """Frames read and processed per :meth:`UserDetector.read_position` call."""
+    frame_rate_hz: float = 0.0
+    """Frames per second the detector processes on the robot, between the decision loop's ticks
+    (0: every frame the camera gives, at its own rate). The frame-counted settings are adapted to
+    it (:func:`dms.perception.params_for_frame_rate`)."""
     movement: MovementParams = field(default_factory=MovementParams)
     torso: TorsoParams = field(default_factory=TorsoParams)
     face: FaceParams = field(default_factory=FaceParams)
@@ -164,3 +168,5 @@ class PerceptionParams:
             raise ValueError(f"read_timeout_s must be >= 0, got {self.read_timeout_s}")
         if self.frames_per_read < 1:
             raise ValueError(f"frames_per_read must be >= 1, got {self.frames_per_read}")
+        if self.frame_rate_hz < 0:
+            raise ValueError(f"frame_rate_hz must be >= 0 (0: the camera's rate), got {self.frame_rate_hz}")
