@@ -161,7 +161,8 @@ def bench_camera(label: str, frames: list[tuple[Any, ...]], n: int) -> None:
     print(line(f"{label}: capture + unpack + the whole detector (`UserDetector.process`)", whole))
     print(line(f"{label}: (the emulator's own packing per frame, not counted above)", fills))
     s = detector.stats
-    print(f"|  {label}: {s.frames} frames processed, {s.face_frames} with a face, {s.body_frames} with a body | | | | |")
+    counts = f"{s.frames} frames processed, {s.face_frames} with a face, {s.body_frames} with a body"
+    print(f"| {label}: {counts} | | | | |")
     camera.close()
     emulator.dispose()
 
