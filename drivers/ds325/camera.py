@@ -31,7 +31,7 @@ from drivers.ds325.depth import CalibrationError, DepthTable, to_mm
 from drivers.ds325.discovery import DiscoveryError, find_ds325
 from drivers.ds325.sequences import START_SEQUENCE, STOP_SEQUENCE, XU_SELECTOR, XU_UNIT, XuStep
 from drivers.ds325.v4l2 import LinuxTransport, V4l2Transport
-from mini_hw.clock import Clock, deadline, remaining
+from mini_hw.clock import Clock, deadline
 from mini_hw.device import DeviceHealth
 from mini_hw.devices.camera import Camera, CameraInfo, RGBDFrame
 from mini_hw.errors import DeviceDisconnectedError, DeviceInitError, DeviceOperationError, DeviceTimeoutError
@@ -224,11 +224,11 @@ class DS325Camera(Camera):
 
     def _wait(self, node: VideoNode, until: float | None) -> list[RawFrame]:
         while True:
-            left = remaining(self.clock, until)
+            left = self._left(until)
             frames = node.dequeue_all(1.0 if left is None else left)
             if frames:
                 return frames
-            if left is not None and remaining(self.clock, until) == 0:
+            if left is not None and self._left(until) == 0:
                 raise DeviceTimeoutError(self.name, f"no frame from {node.path} in time")
 
     def _newest(self, node: VideoNode, until: float | None, period: float) -> RawFrame:
@@ -261,6 +261,10 @@ class DS325Camera(Camera):
             error = DeviceOperationError(self.name, str(exc))
         self._report_fault(error)
         raise error
+
+    def _left(self, until: float | None) -> float | None:
+        """Seconds left before the clock time ``until`` (never negative); ``None``: no deadline."""
+        return None if until is None else max(0.0, until - self.clock.now())
 
     def health(self) -> DeviceHealth:
         if not self.is_open or self._color is None or self._depth is None:

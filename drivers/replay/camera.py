@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from drivers.replay.recording import RecordingError, read_frames, read_info
-from mini_hw.clock import deadline, remaining
+from mini_hw.clock import deadline
 from mini_hw.device import DeviceHealth
 from mini_hw.devices.camera import Camera, CameraInfo, RGBDFrame
 from mini_hw.errors import DeviceInitError, DeviceOperationError, DeviceTimeoutError
@@ -100,7 +100,7 @@ class ReplayCamera(Camera):
         while True:
             frame = self._pending
             if frame is None:
-                left = remaining(self.clock, until)
+                left = self._left(until)
                 self.clock.sleep(left if left is not None else 1.0)
                 raise DeviceTimeoutError(self.name, "the recording has been played to its end")
             stamp, number = self._due(frame, self._time_offset, self._number_offset)
@@ -108,7 +108,7 @@ class ReplayCamera(Camera):
                 self._next_recorded()  # late: skip to the frame due by now, as a live camera drops frames
                 continue
             wait = stamp - self.clock.now()
-            left = remaining(self.clock, until)
+            left = self._left(until)
             if left is not None and wait > left:
                 self.clock.sleep(left)
                 raise DeviceTimeoutError(self.name, f"no frame within {timeout} s")
@@ -116,6 +116,10 @@ class ReplayCamera(Camera):
             self._next_recorded()
             self.frames_played += 1
             return RGBDFrame(frame.color, frame.depth, frame.confidence, stamp, number)
+
+    def _left(self, until: float | None) -> float | None:
+        """Seconds left before the clock time ``until`` (never negative); ``None``: no deadline."""
+        return None if until is None else max(0.0, until - self.clock.now())
 
     def health(self) -> DeviceHealth:
         if not self.is_open:
