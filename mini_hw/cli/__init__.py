@@ -18,7 +18,9 @@ import argparse
 import contextlib
 import importlib
 import os
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 from importlib import metadata
 
@@ -57,12 +59,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def exit_on_sigterm() -> None:
+    """Make SIGTERM (``kill``, systemd's stop) unwind the program like an error: every ``finally``
+    and ``atexit`` hook runs, so the robot closes safely (torque off, the camera's emitter off)
+    instead of the process vanishing with its devices as they were."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _raise_exit)
+
+
+def _raise_exit(signum: int, _frame: object) -> None:
+    raise SystemExit(128 + signum)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; every error it lets out becomes one line on stderr and an exit status.
 
     A closed pipe (``mini policy show | head``) ends the command quietly, a file system error
     (an output folder under a file, a read-only disk) is one line naming the path.
     """
+    exit_on_sigterm()
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
