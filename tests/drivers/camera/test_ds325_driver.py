@@ -16,7 +16,7 @@ from hal_fakes.emulators.ds325 import DS325Emulator
 from mini_hw.cli import main
 from mini_hw.clock import SimulatedClock
 from mini_hw.errors import DeviceDisconnectedError, DeviceInitError, DeviceTimeoutError
-from tests.contract.kit import CameraContract
+from mini_hw.testing.contract import CameraContract
 from tests.drivers.camera.conftest import calibrated_params
 
 # The start sequence as published (SoftKinetic-DS325_Python3-only stream.py, INIT_COMMANDS), written

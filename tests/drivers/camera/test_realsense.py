@@ -10,7 +10,7 @@ import pytest
 
 from mini_hw.clock import SimulatedClock
 from mini_hw.errors import DeviceTimeoutError
-from tests.contract.kit import CameraContract
+from mini_hw.testing.contract import CameraContract
 
 try:
     import pyrealsense2 as rs

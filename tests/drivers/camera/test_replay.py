@@ -13,7 +13,7 @@ from drivers.replay.recording import RecordingError, RecordingWriter, read_frame
 from hal_fakes.camera import FakeCamera
 from mini_hw.clock import SimulatedClock
 from mini_hw.errors import DeviceInitError, DeviceTimeoutError
-from tests.contract.kit import CameraContract
+from mini_hw.testing.contract import CameraContract
 
 
 def record(path: Path, count: int = 6, fps: float = 30.0) -> list:

@@ -12,7 +12,7 @@ import pytest
 from drivers.uvc.camera import UvcCamera, UvcParams
 from mini_hw.clock import SimulatedClock
 from mini_hw.errors import DeviceInitError
-from tests.contract.kit import CameraContract
+from mini_hw.testing.contract import CameraContract
 
 
 def write_video(path: Path, frames: int = 10, size: tuple[int, int] = (640, 480)) -> Path:
