@@ -134,3 +134,21 @@ def test_calibrate_refuses_bad_input_with_one_line(tmp_path: Path, capsys: pytes
     assert main(["camera", "calibrate", "--config", str(config), "--distances", "300,600"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[0].endswith("got '300,x'") and "not 'ds325'" in err[1]
+
+
+def test_pictures_box_the_faces_the_detector_found() -> None:
+    from dms.camera_view import false_colour, pictures
+
+    camera = FakeCamera(clock=SimulatedClock())
+    camera.set_frame_source(SceneRenderer(StaticScene(SceneState.far(2.6))))
+    camera.open()
+    detector = UserDetector(camera)
+    frame = camera.read()
+    detector.process(frame)
+    assert detector.last_faces, "the rendered face at 2.6 m was not found"
+    x, y, w, h = detector.last_faces[0]
+    color = pictures(frame, detector)["color"]
+    assert tuple(color[y, x + w // 2]) == (0, 255, 0)  # the box's top edge
+    depth = np.array([[0, 200, 1500]], np.uint16)
+    coloured = false_colour(depth)
+    assert not coloured[0, 0].any() and coloured[0, 1, 2] > 100 and coloured[0, 2, 0] > 100  # black, red, blue
