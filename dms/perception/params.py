@@ -148,7 +148,7 @@ class PerceptionParams:
     a timeout."""
     frames_per_read: Annotated[int, Between(1, 1000)] = 1
     """Frames read and processed per :meth:`UserDetector.read_position` call."""
-    frame_rate_hz: float = 0.0
+    frame_rate_hz: Annotated[float, Between(0, 1000)] = 0.0
     """Frames per second the detector processes on the robot, between the decision loop's ticks
     (0: every frame the camera gives, at its own rate). The frame-counted settings are adapted to
     it (:func:`dms.perception.params_for_frame_rate`)."""

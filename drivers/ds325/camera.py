@@ -18,7 +18,7 @@ import weakref
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Literal, NoReturn
+from typing import Annotated, Any, Literal, NoReturn
 
 import cv2
 import numpy as np
@@ -35,6 +35,7 @@ from mini_hw.clock import Clock, deadline
 from mini_hw.device import DeviceHealth
 from mini_hw.devices.camera import Camera, CameraInfo, RGBDFrame
 from mini_hw.errors import DeviceDisconnectedError, DeviceInitError, DeviceOperationError, DeviceTimeoutError
+from mini_hw.params import Between
 
 COLOR_SIZE = (1280, 720)
 DEPTH_V4L2_SIZE = (640, 240)
@@ -47,11 +48,11 @@ class DS325Params:
     usb_path: str = ""
     """sysfs name of the camera's USB device (``1-1.2``); needed only when several DS325 are plugged in."""
     color_format: Literal["yuyv", "mjpg"] = "yuyv"
-    depth_codes: tuple[int, ...] = ()
+    depth_codes: tuple[Annotated[int, Between(0, 4095)], ...] = ()
     """Calibration table written by ``mini camera calibrate``: codes read at the distances ``depth_mm``."""
-    depth_mm: tuple[int, ...] = ()
-    buffers: int = 4
-    step_timeout_s: float = 1.0
+    depth_mm: tuple[Annotated[int, Between(1, 65535)], ...] = ()
+    buffers: Annotated[int, Between(2, 32)] = 4
+    step_timeout_s: Annotated[float, Between(0, 60, open_lo=True)] = 1.0
     """How long to wait for a depth frame between two start-sequence steps."""
 
     def __post_init__(self) -> None:

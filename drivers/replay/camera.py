@@ -12,17 +12,19 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Annotated
 
 from drivers.replay.recording import RecordingError, read_frames, read_info
 from mini_hw.clock import deadline
 from mini_hw.device import DeviceHealth
 from mini_hw.devices.camera import Camera, CameraInfo, RGBDFrame
 from mini_hw.errors import DeviceInitError, DeviceOperationError, DeviceTimeoutError
+from mini_hw.params import PathSpec
 
 
 @dataclass(frozen=True)
 class ReplayParams:
-    file: str = ""
+    file: Annotated[str, PathSpec("file")] = ""
     """The recording (``.mcap``) to play."""
     loop: bool = True
     """Start over at the end (otherwise reads time out once it has been played)."""

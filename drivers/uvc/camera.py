@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import cv2
 import numpy as np
@@ -19,6 +19,7 @@ import numpy as np
 from mini_hw.device import DeviceHealth
 from mini_hw.devices.camera import Camera, CameraInfo, RGBDFrame
 from mini_hw.errors import DeviceDisconnectedError, DeviceInitError, DeviceTimeoutError
+from mini_hw.params import Between
 
 BACKENDS = {"v4l2": cv2.CAP_V4L2, "any": cv2.CAP_ANY}
 
@@ -29,9 +30,9 @@ class UvcParams:
     """A V4L2 node, a camera index ("0"), or a video file."""
     backend: Literal["v4l2", "any"] = "v4l2"
     """OpenCV's capture backend; "any" lets OpenCV choose (needed for video files)."""
-    width: int = 1280
-    height: int = 720
-    fps: float = 30.0
+    width: Annotated[int, Between(1, 8192)] = 1280
+    height: Annotated[int, Between(1, 8192)] = 720
+    fps: Annotated[float, Between(0, 1000, open_lo=True)] = 30.0
     fourcc: str = "MJPG"
     """Pixel format asked of a live camera ("MJPG" allows 720p at 30 fps over USB 2)."""
 
