@@ -1,0 +1,127 @@
+"""``mini serve`` (a robot's devices on Zenoh) and ``mini fleet`` (the robots seen on Zenoh)."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+from pathlib import Path
+from typing import Any
+
+from drivers.zenoh.session import DEFAULT_ENDPOINT, is_loopback_endpoint
+
+EXIT_USAGE = 2
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser("serve", help="serve every device of the robot on Zenoh under mini/<robot>/...")
+    p.add_argument("--config", metavar="FILE", help="robot config (TOML); default: every device is a fake")
+    p.add_argument("--robot", required=True, metavar="NAME", help="the name clients use (key space mini/NAME/...)")
+    p.add_argument("--listen", default=DEFAULT_ENDPOINT, metavar="ENDPOINT",
+                   help=f"Zenoh endpoint to listen on (default {DEFAULT_ENDPOINT}, loopback only)")
+    p.add_argument("--zenoh-config", metavar="FILE",
+                   help="Zenoh JSON5 config (TLS, access control); required to listen off loopback")
+    p.add_argument("--client-config", metavar="FILE", help="write a robot config that reaches this robot")
+    p.add_argument("--camera-fps", type=float, default=15.0, help="camera frames published per second (default 15)")
+    p.add_argument("--camera-encoding", choices=("jpeg", "raw"), default="jpeg",
+                   help="colour image of published frames (default jpeg; depth is always raw)")
+    p.add_argument("--jpeg-quality", type=int, default=85, help="JPEG quality 1-100 (default 85)")
+    p.add_argument("--event-period-ms", type=float, default=2.0, help="input polling period (default 2 ms)")
+    p.set_defaults(func=run_serve)
+
+    f = sub.add_parser("fleet", help="list the robots served on Zenoh, each device's health and the DMS state")
+    f.add_argument("--connect", action="append", metavar="ENDPOINT",
+                   help=f"Zenoh endpoint of a robot or router (repeatable; default {DEFAULT_ENDPOINT})")
+    f.add_argument("--zenoh-config", metavar="FILE", help="Zenoh JSON5 config (TLS, scouting, routers)")
+    f.add_argument("--timeout", type=float, default=2.0, help="seconds to wait for answers (default 2)")
+    f.set_defaults(func=run_fleet)
+
+
+def _usage_error(message: str) -> int:
+    print(f"mini: {message}", file=sys.stderr)
+    return EXIT_USAGE
+
+
+def run_serve(args: argparse.Namespace) -> int:
+    from drivers.zenoh.server import RobotServer, ServeOptions
+    from mini_hw.robot import Robot
+
+    if not is_loopback_endpoint(args.listen) and not args.zenoh_config:
+        return _usage_error(
+            f"serve: refusing to listen on {args.listen} without --zenoh-config (TLS and access control, "
+            "see docs/remote.md); the default listens on loopback only"
+        )
+    try:
+        options = ServeOptions(
+            robot=args.robot, listen=args.listen, zenoh_config=args.zenoh_config, camera_fps=args.camera_fps,
+            camera_encoding=args.camera_encoding, jpeg_quality=args.jpeg_quality,
+            event_period_s=args.event_period_ms / 1000.0,
+        )
+    except ValueError as exc:
+        return _usage_error(f"serve: {exc}")
+    robot = Robot.from_config(args.config)
+    stop = threading.Event()
+    previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    robot.open()
+    try:
+        server = RobotServer(robot, options)
+        server.start()
+        try:
+            if args.client_config:
+                write_client_config(Path(args.client_config), options)
+            print(f"mini serve: robot {options.robot!r} on {options.listen} (Ctrl-C stops)", flush=True)
+            while not stop.wait(0.5):
+                pass
+        finally:
+            server.stop()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        robot.close()  # rest pose and torque off, whatever happened
+    return 0
+
+
+def client_config_text(options: Any) -> str:
+    """A robot config whose every device is the ``zenoh`` driver reaching ``options.robot``."""
+    from mini_hw.devices import DEVICE_KINDS
+
+    lines = [
+        f"# Reaches robot {options.robot!r} served by `mini serve` on {options.listen}.",
+        "# Written by `mini serve --client-config`; see docs/remote.md.",
+    ]
+    for kind in DEVICE_KINDS:
+        lines += ["", f"[{kind}]", 'driver = "zenoh"', f"robot = {_toml_str(options.robot)}",
+                  f"connect = {_toml_str(options.listen)}"]
+        if options.zenoh_config:
+            lines.append("# zenoh_config = \"client.json5\"  # the client's own TLS certificate and key")
+    return "\n".join(lines) + "\n"
+
+
+def write_client_config(path: Path, options: Any) -> None:
+    path.write_text(client_config_text(options), encoding="utf-8")
+
+
+def _toml_str(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def run_fleet(args: argparse.Namespace) -> int:
+    from drivers.zenoh.fleet import format_fleet, list_robots, robot_status
+    from drivers.zenoh.session import open_session, zenoh_config
+
+    if not 0 < args.timeout <= 60:
+        return _usage_error(f"fleet: --timeout must be in (0, 60] s, got {args.timeout}")
+    endpoints = args.connect or [DEFAULT_ENDPOINT]
+    session = open_session(zenoh_config(connect=endpoints, config_file=args.zenoh_config), "fleet")
+    try:
+        robots = list_robots(session, args.timeout)
+        if not robots:
+            print(f"no robot seen via {', '.join(endpoints)}")
+            return 1
+        for line in format_fleet([robot_status(session, r, args.timeout) for r in robots]):
+            print(line)
+    finally:
+        session.close()
+    return 0

@@ -1,0 +1,71 @@
+"""``mini fleet``'s engine: the robots seen on Zenoh (by their liveliness tokens) and their status."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import zenoh
+
+from drivers.zenoh import keys
+from drivers.zenoh.codec import WireError, decode_object
+
+
+@dataclass(frozen=True)
+class RobotStatus:
+    """One robot's answer to ``mini/<robot>/status`` (``status`` is None if it did not answer)."""
+
+    robot: str
+    status: dict[str, Any] | None
+    error: str = ""
+
+
+def list_robots(session: zenoh.Session, timeout: float) -> list[str]:
+    """The names of every robot whose liveliness token is visible now, sorted."""
+    names = set()
+    for reply in session.liveliness().get(f"{keys.PREFIX}/*", timeout=timeout):
+        if reply.ok is not None:
+            name = keys.robot_of(str(reply.ok.key_expr))
+            if name:
+                names.add(name)
+    return sorted(names)
+
+
+def robot_status(session: zenoh.Session, robot: str, timeout: float) -> RobotStatus:
+    for reply in session.get(keys.status_key(robot), timeout=timeout):
+        if reply.ok is None:
+            break
+        try:
+            data = decode_object(reply.ok.payload.to_bytes(), robot, "status").get("result")
+        except WireError as exc:
+            return RobotStatus(robot, None, exc.message)
+        if isinstance(data, dict):
+            return RobotStatus(robot, data)
+        return RobotStatus(robot, None, "status reply is not an object")
+    return RobotStatus(robot, None, f"no status answer within {timeout} s")
+
+
+def format_fleet(statuses: list[RobotStatus]) -> list[str]:
+    """The lines ``mini fleet`` prints: one per robot, then one per device."""
+    lines: list[str] = []
+    for entry in statuses:
+        if entry.status is None:
+            lines.append(f"{entry.robot}: unreachable ({entry.error})")
+            continue
+        devices = entry.status.get("devices") or {}
+        healthy = sum(1 for d in devices.values() if isinstance(d, dict) and d.get("ok"))
+        dms = entry.status.get("dms")
+        dms_text = f"dms {_dms_summary(dms)}" if isinstance(dms, dict) else "no dms state"
+        lines.append(f"{entry.robot}: {healthy}/{len(devices)} devices healthy, {dms_text}")
+        for kind, info in devices.items():
+            if not isinstance(info, dict):
+                continue
+            state = "ok" if info.get("ok") else f"unhealthy: {info.get('detail', '')}"
+            detail = f" ({info['detail']})" if info.get("ok") and info.get("detail") else ""
+            lines.append(f"  {kind:8} {str(info.get('driver', '?')):24} {state}{detail}")
+    return lines
+
+
+def _dms_summary(dms: dict[str, Any]) -> str:
+    shown = [f"{k}={v}" for k, v in dms.items() if isinstance(v, str | int | float | bool)][:6]
+    return ", ".join(shown) or "(empty)"

@@ -1,0 +1,57 @@
+"""The key space of a served robot (documented in docs/remote.md).
+
+Everything of robot ``r`` lives under ``mini/r``: the liveliness token is ``mini/r`` itself,
+commands are queryables ``mini/r/<device>/call/<method>``, and what the robot tells are
+publications ``mini/r/<device>/<topic>``.
+"""
+
+from __future__ import annotations
+
+import re
+
+PREFIX = "mini"
+ROBOT_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
+
+
+def check_robot_name(name: str) -> str:
+    """Return ``name`` if it can be one chunk of a key expression; raise ``ValueError`` otherwise."""
+    if not isinstance(name, str) or not ROBOT_NAME.match(name):
+        raise ValueError(f"robot name must be 1-64 letters, digits, '_', '-' or '.', starting alphanumeric; got {name!r}")
+    return name
+
+
+def robot_key(robot: str) -> str:
+    """The liveliness token of a served robot."""
+    return f"{PREFIX}/{robot}"
+
+
+def call_key(robot: str, device: str, method: str) -> str:
+    return f"{PREFIX}/{robot}/{device}/call/{method}"
+
+
+def topic_key(robot: str, device: str, topic: str) -> str:
+    """A publication: ``events``, ``state``, ``frame``, ``health`` or ``faults`` of a device."""
+    return f"{PREFIX}/{robot}/{device}/{topic}"
+
+
+def status_key(robot: str) -> str:
+    """The queryable answering every device's health and the last DMS state in one reply."""
+    return f"{PREFIX}/{robot}/status"
+
+
+def dms_state_key(robot: str) -> str:
+    """Where whoever runs the DMS of this robot publishes its state (JSON object)."""
+    return f"{PREFIX}/{robot}/dms/state"
+
+
+def clock_key(robot: str) -> str:
+    """The queryable answering the robot's clock, for mapping its timestamps onto the client's."""
+    return f"{PREFIX}/{robot}/clock"
+
+
+def robot_of(key: str) -> str | None:
+    """The robot name of a liveliness key ``mini/<robot>``, or None for any other key."""
+    parts = str(key).split("/")
+    if len(parts) == 2 and parts[0] == PREFIX and ROBOT_NAME.match(parts[1]):
+        return parts[1]
+    return None

@@ -1,0 +1,198 @@
+"""One client device's connection to a served robot.
+
+The link opens a Zenoh session to the robot's endpoint and follows the robot's liveliness token
+``mini/<robot>``: while the token is there, commands are queries whose replies carry the result or
+the HAL error the robot raised; when it goes, every call fails at once with
+:class:`DeviceDisconnectedError` (no waiting for a timeout), and when it comes back (Zenoh
+reconnects by itself) calls work again. The robot's clock is mapped onto the client's, so event
+and frame timestamps are comparable with the client's ``clock.now()``.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import zenoh
+
+from drivers.zenoh import keys
+from drivers.zenoh.codec import Args, WireError, decode_object, encode, error_from_wire
+from drivers.zenoh.session import DEFAULT_ENDPOINT, open_session, zenoh_config
+from mini_hw.clock import Clock
+from mini_hw.errors import DeviceDisconnectedError, DeviceInitError, DeviceTimeoutError
+
+CLOCK_SAMPLES = 3
+
+
+@dataclass(frozen=True)
+class ZenohParams:
+    """Where the served robot is: every ``driver = "zenoh"`` device takes these keys."""
+
+    robot: str = "mini"
+    """The name the robot is served under (``mini serve --robot NAME``)."""
+    connect: str = DEFAULT_ENDPOINT
+    """The Zenoh endpoint of the robot (``tcp/host:port``, or ``tls/host:port`` with a config)."""
+    zenoh_config: str | None = None
+    """A Zenoh JSON5 config file (TLS certificates, access control, routers); see docs/remote.md."""
+    timeout_s: float = 2.0
+    """How long a command waits for the robot's answer before :class:`DeviceTimeoutError`."""
+    connect_timeout_s: float = 5.0
+    """How long ``open()`` waits for the robot's liveliness token before :class:`DeviceInitError`."""
+
+    def __post_init__(self) -> None:
+        keys.check_robot_name(self.robot)
+        if not (isinstance(self.connect, str) and "/" in self.connect):
+            raise ValueError(f"connect must be a Zenoh endpoint like 'tcp/127.0.0.1:7447', got {self.connect!r}")
+        for name in ("timeout_s", "connect_timeout_s"):
+            value = getattr(self, name)
+            if not 0 < value <= 3600:
+                raise ValueError(f"{name} must be in (0, 3600] seconds, got {value}")
+
+
+class RobotLink:
+    """The session, the liveliness watch and the command path of one client device."""
+
+    def __init__(
+        self,
+        params: ZenohParams,
+        kind: str,
+        device: str,
+        clock: Clock,
+        on_presence: Callable[[bool], None] | None = None,
+    ) -> None:
+        self.params = params
+        self.kind = kind
+        self.device = device
+        self.clock = clock
+        self._on_presence = on_presence
+        self._alive = threading.Event()
+        self._resync = False
+        self._offset = 0.0
+        self._session: zenoh.Session | None = None
+        self._declared: list[Any] = []
+
+    @property
+    def robot(self) -> str:
+        return self.params.robot
+
+    @property
+    def alive(self) -> bool:
+        """Whether the robot's liveliness token is present now."""
+        return self._alive.is_set()
+
+    def open(self) -> None:
+        config = zenoh_config(connect=[self.params.connect], config_file=self.params.zenoh_config, device=self.device)
+        self._session = open_session(config, self.device)
+        try:
+            token = self._session.liveliness().declare_subscriber(
+                keys.robot_key(self.robot), self._on_liveliness, history=True
+            )
+            self._declared.append(token)
+            if not self._alive.wait(self.params.connect_timeout_s):
+                raise DeviceInitError(
+                    self.device,
+                    f"robot {self.robot!r} not seen at {self.params.connect} within {self.params.connect_timeout_s} s "
+                    "(is `mini serve` running there, with matching certificates?)",
+                )
+            self._sync_clock()
+        except BaseException:
+            self.close()
+            raise
+
+    def close(self) -> None:
+        for entity in reversed(self._declared):
+            try:
+                entity.undeclare()
+            except zenoh.ZError:
+                pass
+        self._declared.clear()
+        if self._session is not None:
+            try:
+                self._session.close()
+            except zenoh.ZError:
+                pass
+        self._session = None
+        self._alive.clear()
+
+    def _on_liveliness(self, sample: zenoh.Sample) -> None:
+        present = sample.kind == zenoh.SampleKind.PUT
+        was = self._alive.is_set()
+        if present:
+            self._resync = True
+            self._alive.set()
+        else:
+            self._alive.clear()
+        if present != was and self._on_presence is not None:
+            self._on_presence(present)
+
+    def _require_alive(self) -> None:
+        if not self._alive.is_set():
+            raise DeviceDisconnectedError(
+                self.device, f"robot {self.robot!r} is gone (no liveliness token from {self.params.connect})"
+            )
+
+    def call(self, method: str, args: dict[str, Any] | None = None, timeout: float | None = None) -> Any:
+        """Run ``method`` on the robot's device and return its result, or raise the HAL error it raised."""
+        self._require_alive()
+        if self._resync:
+            self._resync = False
+            self._sync_clock()
+        return self._query(keys.call_key(self.robot, self.kind, method), args or {}, timeout, method)
+
+    def _query(self, key: str, args: dict[str, Any], timeout: float | None, what: str) -> Any:
+        session = self._session
+        if session is None:
+            raise DeviceDisconnectedError(self.device, "link is closed")
+        wait = self.params.timeout_s if timeout is None else timeout
+        try:
+            replies = session.get(key, payload=encode(args), timeout=wait)
+            for reply in replies:
+                if reply.ok is not None:
+                    data = decode_object(reply.ok.payload.to_bytes(), self.device, "reply")
+                    return data.get("result")
+                payload = reply.err.payload.to_bytes() if reply.err is not None else b""
+                if payload == b"Timeout":
+                    break
+                raise error_from_wire(payload, self.device)
+        except zenoh.ZError as exc:
+            raise DeviceDisconnectedError(self.device, f"Zenoh failed: {exc}") from None
+        except WireError as exc:
+            raise DeviceDisconnectedError(self.device, f"unreadable reply from robot {self.robot!r}: {exc.message}")
+        self._require_alive()
+        raise DeviceTimeoutError(self.device, f"robot {self.robot!r} did not answer {what} within {wait} s")
+
+    def subscribe(self, topic: str, callback: Callable[[zenoh.Sample], None]) -> None:
+        """Receive the device's publications on ``mini/<robot>/<device>/<topic>``."""
+        self.subscribe_key(keys.topic_key(self.robot, self.kind, topic), callback)
+
+    def subscribe_key(self, key: str, callback: Callable[[zenoh.Sample], None]) -> None:
+        if self._session is None:
+            raise DeviceDisconnectedError(self.device, "link is closed")
+        self._declared.append(self._session.declare_subscriber(key, callback))
+
+    # -- clocks ----------------------------------------------------------------------------------
+    def _sync_clock(self) -> None:
+        """Estimate robot clock minus client clock from a few round trips.
+
+        Each sample gives a robot time ``s`` read somewhere between the client's times before and
+        after the query, ``t0`` and ``t1``, so the offset lies in ``[s - t1, s - t0]``; keeping the
+        largest lower bound means a mapped timestamp is never earlier than the event really was on
+        the client's clock.
+        """
+        best: float | None = None
+        for _ in range(CLOCK_SAMPLES):
+            result = self._query(keys.clock_key(self.robot), {}, None, "clock")
+            t1 = self.clock.now()
+            try:
+                robot_now = Args({"now": result}, self.device).float("now")
+            except WireError as exc:
+                raise DeviceInitError(self.device, f"robot clock reply: {exc.message}") from None
+            lower = robot_now - t1
+            best = lower if best is None else max(best, lower)
+        self._offset = best if best is not None else 0.0
+
+    def local_time(self, robot_time: float, received_at: float) -> float:
+        """A robot timestamp on the client's clock, never later than when it was received."""
+        return min(robot_time - self._offset, received_at)

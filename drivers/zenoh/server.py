@@ -1,0 +1,285 @@
+"""``mini serve``'s engine: every device of an open :class:`~mini_hw.robot.Robot` on Zenoh.
+
+Commands are queryables (one per device, ``mini/<robot>/<device>/call/*``, see
+:mod:`drivers.zenoh.handlers`); events, servo positions, camera frames, health and faults are
+publications; the liveliness token ``mini/<robot>`` is declared last, so a client that sees it
+finds everything ready. Calls on one device are serialised by a per-device lock (devices are not
+required to be thread-safe). Whatever arrives is checked (:mod:`drivers.zenoh.codec`): a bad
+request gets one error reply and the server goes on.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import zenoh
+
+from drivers.zenoh import keys
+from drivers.zenoh.codec import (
+    Args,
+    WireError,
+    decode_object,
+    encode,
+    error_to_wire,
+    event_to_wire,
+)
+from drivers.zenoh.frames import encode_frame
+from drivers.zenoh.handlers import commands_for
+from drivers.zenoh.session import DEFAULT_ENDPOINT, open_session, zenoh_config
+from mini_hw.device import Device
+from mini_hw.devices import Tablet, TouchSensors, VoiceActivity
+from mini_hw.errors import HalError
+from mini_hw.robot import Robot
+
+log = logging.getLogger(__name__)
+EVENT_DEVICES = (TouchSensors, VoiceActivity, Tablet)
+
+
+@dataclass(frozen=True)
+class ServeOptions:
+    """How a robot is served (the options of ``mini serve``)."""
+
+    robot: str
+    listen: str = DEFAULT_ENDPOINT
+    zenoh_config: str | None = None
+    camera_fps: float = 15.0
+    """Frames published per second at most (the camera's own rate caps it)."""
+    camera_encoding: Literal["raw", "jpeg"] = "jpeg"
+    jpeg_quality: int = 85
+    event_period_s: float = 0.002
+    """How often input devices are polled for events (touch-to-event latency is about half of it)."""
+    state_period_s: float = 0.05
+    health_period_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        keys.check_robot_name(self.robot)
+        if not 0 < self.camera_fps <= 120:
+            raise ValueError(f"camera fps must be in (0, 120], got {self.camera_fps}")
+        if not 1 <= self.jpeg_quality <= 100:
+            raise ValueError(f"JPEG quality must be in 1-100, got {self.jpeg_quality}")
+        for name in ("event_period_s", "state_period_s", "health_period_s"):
+            if not 0.0005 <= getattr(self, name) <= 60:
+                raise ValueError(f"{name} must be in [0.0005, 60] s, got {getattr(self, name)}")
+
+
+class RobotServer:
+    """Serves ``robot`` (already open) until :meth:`stop`; does not close the robot."""
+
+    def __init__(self, robot: Robot, options: ServeOptions) -> None:
+        self.robot = robot
+        self.options = options
+        self.session: zenoh.Session | None = None
+        self._locks = {kind: threading.RLock() for kind in robot.devices}
+        self._seq = dict.fromkeys(robot.devices, 0)
+        self._publishers: dict[str, zenoh.Publisher] = {}
+        self._declared: list[Any] = []
+        self._threads: list[threading.Thread] = []
+        self._stop = threading.Event()
+        self._dms_state: Any = None
+        self._started_at = robot.clock.now()
+        self._last_frame_at: float | None = None
+
+    # -- lifecycle -------------------------------------------------------------------------------
+    def start(self) -> None:
+        o = self.options
+        self.session = open_session(zenoh_config(listen=[o.listen], config_file=o.zenoh_config), "serve")
+        s = self.session
+        r = o.robot
+        try:
+            for kind in self.robot.devices:
+                self._declared.append(s.declare_queryable(keys.call_key(r, kind, "*"), self._call_handler(kind)))
+                for topic in ("events", "state", "health", "faults", "frame"):
+                    key = keys.topic_key(r, kind, topic)
+                    self._publishers[key] = s.declare_publisher(key, express=topic in ("events", "frame"))
+            self._declared.append(s.declare_queryable(keys.status_key(r), self._on_status))
+            self._declared.append(s.declare_queryable(keys.clock_key(r), self._on_clock))
+            self._declared.append(s.declare_subscriber(keys.dms_state_key(r), self._on_dms_state))
+            self._spawn("events", self._pump_events, o.event_period_s)
+            self._spawn("state", self._publish_servo_state, o.state_period_s)
+            self._spawn("health", self._publish_health, o.health_period_s)
+            if "camera" in self.robot.devices:
+                self._spawn("camera", self._publish_frame, 0.0)
+            self._declared.append(s.liveliness().declare_token(keys.robot_key(r)))
+        except BaseException:
+            self.stop()
+            raise
+
+    def stop(self) -> None:
+        """Withdraw the liveliness token first (clients see the robot go), then everything else."""
+        self._stop.set()
+        for entity in reversed(self._declared):
+            try:
+                entity.undeclare()
+            except zenoh.ZError:
+                pass
+        self._declared.clear()
+        for thread in self._threads:
+            thread.join(timeout=3.0)
+        self._threads.clear()
+        for publisher in self._publishers.values():
+            try:
+                publisher.undeclare()
+            except zenoh.ZError:
+                pass
+        self._publishers.clear()
+        if self.session is not None:
+            self.session.close()
+            self.session = None
+
+    def __enter__(self) -> RobotServer:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def _spawn(self, name: str, step: Callable[[], None], period: float) -> None:
+        def loop() -> None:
+            while not self._stop.is_set():
+                try:
+                    step()
+                except HalError as exc:  # e.g. the camera timed out: said once a second at most
+                    log.warning("serve: %s: %s", name, exc)
+                    self._stop.wait(1.0)
+                except Exception:  # a failing publisher must not stop serving the commands
+                    log.exception("serve: %s publisher failed", name)
+                    self._stop.wait(1.0)
+                if period:
+                    self._stop.wait(period)
+
+        thread = threading.Thread(target=loop, name=f"mini-serve-{name}", daemon=True)
+        thread.start()
+        self._threads.append(thread)
+
+    def _put(self, kind: str, topic: str, payload: bytes, *, only_if_matched: bool = False) -> bool:
+        publisher = self._publishers.get(keys.topic_key(self.options.robot, kind, topic))
+        if publisher is None or (only_if_matched and not publisher.matching_status.matching):
+            return False
+        publisher.put(payload)
+        return True
+
+    # -- commands --------------------------------------------------------------------------------
+    def _call_handler(self, kind: str) -> Callable[[zenoh.Query], None]:
+        device = self.robot.devices[kind]
+        table = commands_for(device)
+        lock = self._locks[kind]
+
+        def extra(name: str) -> Callable[[Device, Args], Any] | None:
+            if name == "health":
+                return lambda d, a: _health(d)
+            if name == "flush" and isinstance(device, EVENT_DEVICES):
+                return lambda d, a: self._flush(kind)
+            return None
+
+        def on_query(query: zenoh.Query) -> None:
+            method = str(query.key_expr).rsplit("/", 1)[-1]
+            try:
+                handler = table.get(method) or extra(method)
+                if handler is None:
+                    known = ", ".join([*table, "health"] + (["flush"] if isinstance(device, EVENT_DEVICES) else []))
+                    raise WireError(kind, f"unknown method {method!r} (known: {known})")
+                payload = query.payload.to_bytes() if query.payload is not None else None
+                args = Args(decode_object(payload, kind, "request"), kind)
+                with lock:
+                    result = handler(device, args)
+                reply = encode({"result": result})
+            except Exception as exc:  # every failure is one error reply, never a dead queryable
+                if not isinstance(exc, HalError):
+                    log.warning("serve: %s.%s failed: %r", kind, method, exc)
+                query.reply_err(encode(error_to_wire(exc)))
+                return
+            query.reply(query.key_expr, reply)
+
+        return on_query
+
+    def _on_status(self, query: zenoh.Query) -> None:
+        devices = {}
+        for kind, device in self.robot.devices.items():
+            with self._locks[kind]:
+                health = _health(device)
+            devices[kind] = {"driver": type(device).__name__, **health}
+        status = {
+            "robot": self.options.robot,
+            "uptime_s": self.robot.clock.now() - self._started_at,
+            "devices": devices,
+            "dms": self._dms_state,
+        }
+        query.reply(query.key_expr, encode({"result": status}))
+
+    def _on_clock(self, query: zenoh.Query) -> None:
+        query.reply(query.key_expr, encode({"result": self.robot.clock.now()}))
+
+    def _on_dms_state(self, sample: zenoh.Sample) -> None:
+        """Keep the last DMS state published for this robot (a JSON object) for ``status``."""
+        try:
+            self._dms_state = decode_object(sample.payload.to_bytes(), "dms", "DMS state")
+        except WireError as exc:
+            log.warning("serve: ignored a DMS state: %s", exc)
+
+    # -- publications ----------------------------------------------------------------------------
+    def _flush(self, kind: str) -> int:
+        """Publish the device's pending events now; return the sequence number of the last one."""
+        device = self.robot.devices[kind]
+        with self._locks[kind]:
+            events = device.poll_events()  # type: ignore[attr-defined]
+            for event in events:
+                self._seq[kind] += 1
+                self._put(kind, "events", encode({"seq": self._seq[kind], **event_to_wire(event)}))
+            return self._seq[kind]
+
+    def _pump_events(self) -> None:
+        for kind, device in self.robot.devices.items():
+            if isinstance(device, EVENT_DEVICES):
+                try:
+                    self._flush(kind)
+                except HalError as exc:
+                    self._put(kind, "faults", encode({"device": kind, "error": error_to_wire(exc)}))
+                    self._stop.wait(self.options.health_period_s)
+
+    def _publish_servo_state(self) -> None:
+        servos = self.robot.devices.get("servos")
+        publisher = self._publishers.get(keys.topic_key(self.options.robot, "servos", "state"))
+        if servos is None or publisher is None or not publisher.matching_status.matching:
+            return
+        with self._locks["servos"]:
+            positions = self.robot.servos.positions()
+            moving = self.robot.servos.is_moving()
+        publisher.put(encode({"timestamp": self.robot.clock.now(), "positions": positions, "moving": moving}))
+
+    def _publish_health(self) -> None:
+        now = self.robot.clock.now()
+        for kind, device in self.robot.devices.items():
+            with self._locks[kind]:
+                health = _health(device)
+            self._put(kind, "health", encode({"timestamp": now, **health}))
+        for fault in self.robot.poll_faults():
+            error = error_to_wire(fault.error) if fault.error is not None else None
+            message = {"device": fault.device, "timestamp": fault.timestamp, "recovered": fault.recovered}
+            self._put(fault.device, "faults", encode({**message, "error": error}))
+
+    def _publish_frame(self) -> None:
+        """Read frames at the camera's pace; publish at most ``camera_fps`` of them, only when watched."""
+        publisher = self._publishers.get(keys.topic_key(self.options.robot, "camera", "frame"))
+        if publisher is None or not publisher.matching_status.matching:
+            self._stop.wait(0.05)
+            return
+        o = self.options
+        with self._locks["camera"]:
+            frame = self.robot.camera.read(timeout=1.0)
+        last = self._last_frame_at
+        if last is not None and frame.timestamp - last < 1.0 / o.camera_fps - 1e-3:
+            return
+        self._last_frame_at = frame.timestamp
+        publisher.put(encode_frame(frame, o.camera_encoding, o.jpeg_quality))
+
+
+def _health(device: Device) -> dict[str, Any]:
+    try:
+        h = device.health()
+        return {"ok": h.ok, "detail": h.detail}
+    except HalError as exc:
+        return {"ok": False, "detail": str(exc)}
