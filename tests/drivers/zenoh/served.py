@@ -1,0 +1,107 @@
+"""Start a robot of fakes in another process and reach it over Zenoh (see served_fakes.py)."""
+
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+import sys
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import zenoh
+
+from drivers.zenoh.codec import error_from_wire
+from drivers.zenoh.link import ZenohParams
+from drivers.zenoh.session import zenoh_config
+
+SCRIPT = Path(__file__).with_name("served_fakes.py")
+ROOT = Path(__file__).resolve().parents[3]
+READY_TIMEOUT_S = 30.0
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def wait_for_robot(session: zenoh.Session, robot: str, timeout: float, present: bool = True) -> bool:
+    """Wait (bounded) until the robot's liveliness token is (or is no longer) visible."""
+    seen = threading.Event()
+
+    def on_sample(sample: zenoh.Sample) -> None:
+        if (sample.kind == zenoh.SampleKind.PUT) == present:
+            seen.set()
+
+    sub = session.liveliness().declare_subscriber(f"mini/{robot}", on_sample, history=True)
+    try:
+        if not present and not any(r.ok for r in session.liveliness().get(f"mini/{robot}", timeout=1.0)):
+            return True
+        return seen.wait(timeout)
+    finally:
+        sub.undeclare()
+
+
+@dataclass
+class ServedRobot:
+    """A ``served_fakes.py`` process and a test-side session to play the world with."""
+
+    robot: str
+    port: int
+    zenoh_config: str | None = None
+    extra_args: list[str] = field(default_factory=list)
+    process: subprocess.Popen[bytes] | None = None
+    session: zenoh.Session | None = None
+    log: Path | None = None
+
+    @property
+    def endpoint(self) -> str:
+        return f"tcp/127.0.0.1:{self.port}"
+
+    def params(self, **overrides: Any) -> ZenohParams:
+        values: dict[str, Any] = {"robot": self.robot, "connect": self.endpoint, "timeout_s": 5.0,
+                                  "connect_timeout_s": 15.0, **overrides}
+        return ZenohParams(**values)
+
+    def start(self, log_dir: Path) -> None:
+        self.log = log_dir / f"served-{self.robot}-{self.port}.log"
+        cmd = [sys.executable, str(SCRIPT), "--robot", self.robot, "--listen", self.endpoint, *self.extra_args]
+        if self.zenoh_config:
+            cmd += ["--zenoh-config", self.zenoh_config]
+        with self.log.open("ab") as log:
+            self.process = subprocess.Popen(cmd, cwd=ROOT, stdin=subprocess.PIPE, stdout=log, stderr=log)
+        if self.session is None:
+            self.session = zenoh.open(zenoh_config(connect=[self.endpoint]))
+        if not wait_for_robot(self.session, self.robot, READY_TIMEOUT_S):
+            self.stop()
+            raise RuntimeError(f"served robot did not come up: {self.log.read_text()[-2000:]}")
+
+    def stop(self) -> None:
+        """End the robot's process (SIGTERM, then SIGKILL after a bounded wait)."""
+        if self.process is not None:
+            self.process.terminate()
+            try:
+                self.process.wait(15)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait(5)
+            self.process = None
+
+    def close(self) -> None:
+        self.stop()
+        if self.session is not None:
+            self.session.close()
+            self.session = None
+
+    def world(self, device: str, method: str, *args: Any) -> None:
+        """Call a fake's world method (``touch``, ``start_speech``, ``inject_fault``...) in the robot."""
+        assert self.session is not None
+        for reply in self.session.get(f"mini/{self.robot}/_test/{device}/{method}", payload=json.dumps(args),
+                                      timeout=10.0):
+            if reply.err is not None:
+                raise error_from_wire(reply.err.payload.to_bytes(), device)
+            return
+        raise TimeoutError(f"world call {device}.{method} got no answer")

@@ -1,0 +1,67 @@
+"""A robot of fakes served on Zenoh in its own process, for the zenoh driver's tests.
+
+``python served_fakes.py --robot NAME --listen ENDPOINT [--zenoh-config FILE]`` serves the
+no-config robot (every device a fake) exactly as ``mini serve`` does, plus one test-only queryable,
+``mini/<robot>/_test/<device>/<method>``, through which a test plays the world: touches a pad,
+starts speech, picks a tablet option, injects a fault. It runs until SIGTERM or stdin closes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import threading
+from typing import Any
+
+from drivers.zenoh.codec import encode, error_to_wire
+from drivers.zenoh.server import RobotServer, ServeOptions
+from mini_hw.robot import Robot
+
+WORLD_METHODS = {"touch", "release", "tap", "start_speech", "end_speech", "choose", "inject_fault", "clear_fault"}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--robot", required=True)
+    parser.add_argument("--listen", required=True)
+    parser.add_argument("--zenoh-config")
+    parser.add_argument("--camera-encoding", default="jpeg")
+    args = parser.parse_args()
+    robot = Robot.from_config(None)
+    robot.open()
+    server = RobotServer(
+        robot, ServeOptions(robot=args.robot, listen=args.listen, zenoh_config=args.zenoh_config,
+                            camera_encoding=args.camera_encoding, camera_fps=30.0)
+    )
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+
+    def world(query: Any) -> None:
+        device_name, method = str(query.key_expr).split("/")[-2:]
+        try:
+            if method not in WORLD_METHODS:
+                raise ValueError(f"not a world method: {method}")
+            call_args = json.loads(query.payload.to_bytes()) if query.payload is not None else []
+            getattr(robot.devices[device_name], method)(*call_args)
+        except Exception as exc:
+            query.reply_err(encode(error_to_wire(exc)))
+            return
+        query.reply(query.key_expr, encode({"result": None}))
+
+    server.start()
+    assert server.session is not None
+    hook = server.session.declare_queryable(f"mini/{args.robot}/_test/*/*", world)
+    threading.Thread(target=lambda: (sys.stdin.read(), stop.set()), daemon=True).start()
+    try:
+        stop.wait()
+    finally:
+        hook.undeclare()
+        server.stop()
+        robot.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
