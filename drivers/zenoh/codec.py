@@ -76,7 +76,7 @@ class Args:
         self.where = where
 
     def _fail(self, key: str, message: str) -> WireError:
-        return WireError(self.device, f"field {self.where}{key!r}: {message}")
+        return WireError(self.device, f"field {self.where + key!r}: {message}")
 
     def has(self, key: str) -> bool:
         return self.data.get(key) is not None

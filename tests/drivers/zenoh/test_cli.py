@@ -1,0 +1,146 @@
+"""``mini serve`` in its own process: ``mini devices`` and ``mini dms run`` on its client config,
+``mini fleet``, and an independent Zenoh client seeing the robot."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+import zenoh
+
+from drivers.zenoh.session import zenoh_config
+from mini_hw.cli import main
+from tests.drivers.zenoh.served import ROOT, free_port, wait_for_robot
+
+
+@dataclass
+class Serve:
+    robot: str
+    endpoint: str
+    client_config: Path
+    process: subprocess.Popen[str]
+    session: zenoh.Session
+
+
+@pytest.fixture(scope="module")
+def serve(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Serve]:
+    tmp = tmp_path_factory.mktemp("serve")
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    client_config = tmp / "remote.toml"
+    cmd = [sys.executable, "-m", "mini_hw.cli", "serve", "--robot", "lab-1", "--listen", endpoint,
+           "--client-config", str(client_config), "--camera-fps", "10"]
+    process = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    session = zenoh.open(zenoh_config(connect=[endpoint]))
+    try:
+        assert wait_for_robot(session, "lab-1", 30.0), "mini serve did not come up"
+        yield Serve("lab-1", endpoint, client_config, process, session)
+    finally:
+        process.terminate()
+        try:
+            process.wait(20)
+        except subprocess.TimeoutExpired:
+            process.kill()
+        session.close()
+
+
+def test_mini_devices_reaches_all_eight_devices(serve: Serve, capsys: pytest.CaptureFixture[str]) -> None:
+    assert 'driver = "zenoh"' in serve.client_config.read_text()
+    assert main(["devices", "--config", str(serve.client_config)]) == 0
+    lines = [line for line in capsys.readouterr().out.splitlines() if " zenoh " in line]
+    assert len(lines) == 8 and all(line.endswith(" ok") for line in lines), lines
+
+
+def test_an_independent_zenoh_client_sees_the_token_and_the_publications(serve: Serve) -> None:
+    tokens = [str(r.ok.key_expr) for r in serve.session.liveliness().get("mini/**", timeout=5.0) if r.ok]
+    assert "mini/lab-1" in tokens
+    seen: dict[str, bytes] = {}
+    got = threading.Event()
+
+    def on_sample(sample: zenoh.Sample) -> None:
+        seen[str(sample.key_expr)] = sample.payload.to_bytes()
+        if "mini/lab-1/camera/frame" in seen and "mini/lab-1/servos/state" in seen and len(seen) > 8:
+            got.set()
+
+    sub = serve.session.declare_subscriber("mini/lab-1/**", on_sample)
+    try:
+        assert got.wait(15.0), sorted(seen)
+    finally:
+        sub.undeclare()
+    assert json.loads(seen["mini/lab-1/touch/health"])["ok"] is True
+    assert set(json.loads(seen["mini/lab-1/servos/state"])["positions"]) >= {"base", "head_pan"}
+    assert seen["mini/lab-1/camera/frame"][:4] == b"MRGB"
+
+
+def test_mini_fleet_lists_the_robot_with_health_and_dms_state(serve: Serve, capsys: pytest.CaptureFixture[str]) -> None:
+    serve.session.put("mini/lab-1/dms/state", json.dumps({"phase": "exploration_1", "action": "play"}))
+
+    def fleet_output() -> str:
+        assert main(["fleet", "--connect", serve.endpoint, "--timeout", "3"]) == 0
+        return capsys.readouterr().out
+
+    out = fleet_output()
+    tick = threading.Event()
+    for _ in range(100):  # the DMS state is a publication: wait (bounded) until the robot has it
+        if "phase=exploration_1" in out:
+            break
+        tick.wait(0.05)
+        out = fleet_output()
+    assert "lab-1: 8/8 devices healthy, dms phase=exploration_1, action=play" in out
+    assert "servos   FakeServos" in out
+
+
+def test_mini_dms_run_on_the_client_config_lands_on_the_served_robot(serve: Serve, tmp_path: Path) -> None:
+    def call(device: str, method: str, args: dict[str, object]) -> object:
+        for reply in serve.session.get(f"mini/lab-1/{device}/call/{method}", payload=json.dumps(args), timeout=5.0):
+            assert reply.ok is not None, reply.err and reply.err.payload.to_bytes()
+            return json.loads(reply.ok.payload.to_bytes())["result"]
+        raise AssertionError("no reply")
+
+    call("servos", "move", {"targets": {"base": 30.0}})
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    run = subprocess.run(
+        [sys.executable, "-m", "mini_hw.cli", "dms", "run", "--config", str(serve.client_config), "--duration", "3",
+         "--db", str(tmp_path / "dms.sqlite"), "--seed", "1"],
+        cwd=ROOT, env=env, capture_output=True, text=True, timeout=120,
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "decisions; saved to" in run.stdout
+    # The DMS's robot closed through the zenoh driver: the served robot went to its rest pose.
+    assert call("servos", "positions", {})["base"] != 30.0  # type: ignore[index]
+
+
+def test_serve_refuses_a_network_endpoint_without_tls(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["serve", "--robot", "r", "--listen", "tcp/0.0.0.0:7447"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "without --zenoh-config" in err[0]
+
+
+def test_serve_refuses_a_bad_robot_name(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["serve", "--robot", "a/*", "--listen", "tcp/127.0.0.1:1"]) == 2
+    assert "robot name" in capsys.readouterr().err
+
+
+def test_fleet_with_no_robot_says_so(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["fleet", "--connect", f"tcp/127.0.0.1:{free_port()}", "--timeout", "0.5"]) == 1
+    assert "no robot seen" in capsys.readouterr().out
+
+
+def test_sigterm_stops_serve_cleanly(tmp_path: Path) -> None:
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    process = subprocess.Popen([sys.executable, "-m", "mini_hw.cli", "serve", "--robot", "stopme", "--listen", endpoint],
+                               cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    with zenoh.open(zenoh_config(connect=[endpoint])) as session:
+        assert wait_for_robot(session, "stopme", 30.0)
+        process.send_signal(signal.SIGTERM)
+        out, err = process.communicate(timeout=30)
+        assert process.returncode == 0, err
+        assert "robot 'stopme' on" in out
+        assert wait_for_robot(session, "stopme", 15.0, present=False)

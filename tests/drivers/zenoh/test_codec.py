@@ -1,0 +1,145 @@
+"""The wire layouts: values, errors and frames round-trip, and no bytes crash their readers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from drivers.zenoh.codec import (
+    Args,
+    WireError,
+    content_from_wire,
+    content_to_wire,
+    decode_object,
+    encode,
+    error_from_wire,
+    error_to_wire,
+    shape_from_wire,
+    shape_to_wire,
+)
+from drivers.zenoh.frames import HEADER, decode_frame, encode_frame
+from drivers.zenoh.keys import check_robot_name, robot_of
+from drivers.zenoh.session import is_loopback_endpoint
+from mini_hw.devices import (
+    RGB,
+    Circle,
+    Clear,
+    ImageContent,
+    Line,
+    MenuContent,
+    QuestionContent,
+    Rectangle,
+    RGBDFrame,
+    TextContent,
+    VideoContent,
+)
+from mini_hw.errors import (
+    DeviceDisconnectedError,
+    DeviceOperationError,
+    DeviceTimeoutError,
+    FrameError,
+    HalError,
+    InvalidCommandError,
+    JointLimitError,
+    NotSupportedError,
+)
+
+
+def frame(seed: int = 0) -> RGBDFrame:
+    rng = np.random.default_rng(seed)
+    color = np.zeros((720, 1280, 3), np.uint8)
+    color[:, :, 1] = np.linspace(0, 255, 1280, dtype=np.uint8)[None, :]
+    depth = rng.integers(0, 1500, (240, 320), dtype=np.uint16)
+    return RGBDFrame(color, depth, (depth // 2).astype(np.uint16), 12.5, 42)
+
+
+def test_raw_frame_round_trips_exactly() -> None:
+    f = frame()
+    back = decode_frame(encode_frame(f, "raw"))
+    assert np.array_equal(back.color, f.color) and np.array_equal(back.depth, f.depth)
+    assert np.array_equal(back.confidence, f.confidence)
+    assert (back.timestamp, back.frame_number) == (12.5, 42)
+
+
+def test_jpeg_frame_keeps_depth_exact_and_colour_close() -> None:
+    f = frame()
+    data = encode_frame(f, "jpeg", 90)
+    assert len(data) < f.color.nbytes / 5
+    back = decode_frame(data, timestamp=3.0)
+    assert np.array_equal(back.depth, f.depth) and back.timestamp == 3.0
+    assert np.abs(back.color.astype(int) - f.color.astype(int)).mean() < 3
+
+
+@pytest.mark.parametrize("cut", [0, 10, HEADER.size, HEADER.size + 100, -1])
+def test_truncated_frames_are_frame_errors(cut: int) -> None:
+    with pytest.raises(FrameError):
+        decode_frame(encode_frame(frame(), "raw")[:cut])
+
+
+@given(st.binary(max_size=200))
+def test_any_bytes_are_a_frame_or_a_frame_error(data: bytes) -> None:
+    try:
+        decode_frame(data)
+    except FrameError:
+        pass
+
+
+@given(st.integers(0, HEADER.size - 1), st.integers(0, 255))
+def test_a_corrupted_header_byte_is_caught(position: int, value: int) -> None:
+    data = bytearray(encode_frame(frame(), "jpeg", 50))
+    data[position] = value
+    try:
+        decode_frame(bytes(data))
+    except FrameError:
+        pass
+
+
+shapes = [Clear(RGB(1, 2, 3)), Circle(1, 2, 3, RGB(4, 5, 6), False), Rectangle(0, 0, 9, 9, RGB(0, 0, 0)),
+          Line(0, 127, 127, 0, RGB(255, 255, 255))]
+
+
+@pytest.mark.parametrize("shape", shapes)
+def test_shapes_round_trip(shape: object) -> None:
+    assert shape_from_wire(shape_to_wire(shape), "eyes", "s") == shape  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("content", [ImageContent("a.png"), VideoContent("v.mp4", True), TextContent("¡Hola!"),
+                                     MenuContent("p", ("a", "b")), QuestionContent("q", ("x", "y"), 1)])
+def test_tablet_content_round_trips(content: object) -> None:
+    assert content_from_wire(Args(content_to_wire(content), "tablet")) == content  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("error", [JointLimitError("servos", "base", "too far"), DeviceTimeoutError("x", "slow"),
+                                   DeviceDisconnectedError("x", "gone"), InvalidCommandError("x", "bad"),
+                                   NotSupportedError("x", "no"), FrameError("camera", "odd")])
+def test_hal_errors_keep_their_class_and_message(error: HalError) -> None:
+    back = error_from_wire(encode(error_to_wire(error)), "client-name")
+    assert type(back) is type(error) and back.message == error.message and back.device == "client-name"
+
+
+def test_other_exceptions_and_unreadable_replies_become_operation_errors() -> None:
+    back = error_from_wire(encode(error_to_wire(RuntimeError("boom"))), "leds")
+    assert type(back) is DeviceOperationError and "boom" in back.message
+    assert type(error_from_wire(b"garbage", "leds")) is DeviceOperationError
+    assert type(error_from_wire(b'{"type": "SystemExit", "message": "x"}', "leds")) is DeviceOperationError
+
+
+@given(st.binary(max_size=100))
+def test_decode_object_accepts_only_json_objects(data: bytes) -> None:
+    try:
+        assert isinstance(decode_object(data, "d"), dict)
+    except WireError as exc:
+        assert exc.message
+
+
+def test_robot_names_and_endpoints() -> None:
+    assert check_robot_name("mini-01") == "mini-01"
+    for bad in ("", "a/b", "*", "**", "x" * 65, "a b", "$x"):
+        with pytest.raises(ValueError):
+            check_robot_name(bad)
+    assert robot_of("mini/r1") == "r1" and robot_of("mini/r1/leds") is None and robot_of("other/r1") is None
+    assert is_loopback_endpoint("tcp/127.0.0.1:7447") and is_loopback_endpoint("tcp/[::1]:7447")
+    assert is_loopback_endpoint("tcp/localhost:7447")
+    assert not is_loopback_endpoint("tcp/0.0.0.0:7447") and not is_loopback_endpoint("tls/192.168.1.5:7447")
