@@ -70,7 +70,7 @@ class ZenohDevice(Device):
             return DeviceHealth(False, f"robot {self.params.robot!r} is not reachable at {self.params.connect}")
         try:
             a = Args(self._checked(self._call("health"), dict), self.name)
-            return DeviceHealth(a.bool("ok"), a.str("detail", ""))
+            return DeviceHealth(a.flag("ok"), a.text("detail", ""))
         except HalError as exc:
             return DeviceHealth(False, str(exc))
 
@@ -141,8 +141,8 @@ class EventDevice(ZenohDevice):
             received = self.clock.now()
             try:
                 a = Args(decode_object(sample.payload.to_bytes(), self.name, "event"), self.name)
-                seq = a.int("seq")
-                event = parse(a, link.local_time(a.float("timestamp"), received))
+                seq = a.integer("seq")
+                event = parse(a, link.local_time(a.number("timestamp"), received))
             except (WireError, ValueError):
                 return  # not an event of this layout: ignored (a robot of another version)
             self._events.receive(seq, event)

@@ -89,7 +89,7 @@ class Args:
             raise self._fail(key, "is required")
         return self.data[key]
 
-    def str(self, key: str, default: str | None = None, *, optional: bool = False) -> Any:
+    def text(self, key: str, default: str | None = None, *, optional: bool = False) -> Any:
         value = self.data.get(key, default)
         if value is None and (optional or default is not None):
             return value
@@ -97,7 +97,7 @@ class Args:
             raise self._fail(key, f"must be a string, got {_describe(value)}")
         return value
 
-    def int(self, key: str, default: int | None = None, *, optional: bool = False) -> Any:
+    def integer(self, key: str, default: int | None = None, *, optional: bool = False) -> Any:
         value = self.data.get(key, default)
         if value is None and optional:
             return None
@@ -105,7 +105,7 @@ class Args:
             raise self._fail(key, f"must be an integer, got {_describe(value)}")
         return value
 
-    def float(self, key: str, default: float | None = None, *, optional: bool = False) -> Any:
+    def number(self, key: str, default: float | None = None, *, optional: bool = False) -> Any:
         value = self.data.get(key, default)
         if value is None and optional:
             return None
@@ -113,13 +113,13 @@ class Args:
             raise self._fail(key, f"must be a finite number, got {_describe(value)}")
         return float(value)
 
-    def bool(self, key: str, default: bool | None = None) -> bool:
+    def flag(self, key: str, default: bool | None = None) -> bool:
         value = self.data.get(key, default)
         if not isinstance(value, bool):
             raise self._fail(key, f"must be true or false, got {_describe(value)}")
         return value
 
-    def list(self, key: str, *, optional: bool = False) -> Any:
+    def array(self, key: str, *, optional: bool = False) -> Any:
         value = self.data.get(key)
         if value is None and optional:
             return None
@@ -129,8 +129,8 @@ class Args:
             raise self._fail(key, f"has {len(value)} items, more than {MAX_ITEMS}")
         return value
 
-    def str_list(self, key: str, *, optional: bool = False) -> Any:
-        items = self.list(key, optional=optional)
+    def texts(self, key: str, *, optional: bool = False) -> Any:
+        items = self.array(key, optional=optional)
         if items is None:
             return None
         for i, item in enumerate(items):
@@ -138,7 +138,7 @@ class Args:
                 raise self._fail(f"{key}[{i}]", f"must be a string, got {_describe(item)}")
         return list(items)
 
-    def object(self, key: str) -> Args:
+    def table(self, key: str) -> Args:
         value = self.data.get(key)
         if not isinstance(value, dict):
             raise self._fail(key, f"must be an object, got {_describe(value)}")
@@ -189,15 +189,16 @@ def shape_from_wire(data: Any, device: str, where: str) -> Shape:
     if not isinstance(data, dict):
         raise WireError(device, f"{where} must be an object, got {_describe(data)}")
     a = Args(data, device, f"{where}.")
-    kind = a.str("type")
+    kind = a.text("type")
     if kind == "clear":
         return Clear(a.rgb("color"))
     if kind == "circle":
-        return Circle(a.int("x"), a.int("y"), a.int("r"), a.rgb("color"), a.bool("filled", True))
+        return Circle(a.integer("x"), a.integer("y"), a.integer("r"), a.rgb("color"), a.flag("filled", True))
     if kind == "rectangle":
-        return Rectangle(a.int("x1"), a.int("y1"), a.int("x2"), a.int("y2"), a.rgb("color"), a.bool("filled", True))
+        x1, y1, x2, y2 = (a.integer(k) for k in ("x1", "y1", "x2", "y2"))
+        return Rectangle(x1, y1, x2, y2, a.rgb("color"), a.flag("filled", True))
     if kind == "line":
-        return Line(a.int("x1"), a.int("y1"), a.int("x2"), a.int("y2"), a.rgb("color"))
+        return Line(a.integer("x1"), a.integer("y1"), a.integer("x2"), a.integer("y2"), a.rgb("color"))
     raise WireError(device, f"{where}.type must be clear, circle, rectangle or line, got {_describe(kind)}")
 
 
@@ -215,17 +216,17 @@ def content_to_wire(content: TabletContent) -> dict[str, Any]:
 
 
 def content_from_wire(a: Args) -> TabletContent:
-    kind = a.str("type")
+    kind = a.text("type")
     if kind == "image":
-        return ImageContent(a.str("path"))
+        return ImageContent(a.text("path"))
     if kind == "video":
-        return VideoContent(a.str("path"), a.bool("loop", False))
+        return VideoContent(a.text("path"), a.flag("loop", False))
     if kind == "text":
-        return TextContent(a.str("text"))
+        return TextContent(a.text("text"))
     if kind == "menu":
-        return MenuContent(a.str("prompt"), tuple(a.str_list("options")))
+        return MenuContent(a.text("prompt"), tuple(a.texts("options")))
     if kind == "question":
-        return QuestionContent(a.str("question"), tuple(a.str_list("options")), a.int("correct", optional=True))
+        return QuestionContent(a.text("question"), tuple(a.texts("options")), a.integer("correct", optional=True))
     raise WireError(a.device, f"content type must be image, video, text, menu or question, got {_describe(kind)}")
 
 
@@ -242,12 +243,12 @@ def event_to_wire(event: TouchEvent | VoiceEvent | TabletEvent) -> dict[str, Any
 
 
 def touch_event_from_wire(a: Args, timestamp: float) -> TouchEvent:
-    return TouchEvent(a.str("pad"), a.bool("touched"), timestamp)
+    return TouchEvent(a.text("pad"), a.flag("touched"), timestamp)
 
 
 def voice_event_from_wire(a: Args, timestamp: float) -> VoiceEvent:
     try:
-        kind = VoiceEventKind(a.str("kind"))
+        kind = VoiceEventKind(a.text("kind"))
     except ValueError:
         raise WireError(a.device, f"unknown voice event kind {a.raw('kind')!r}") from None
     return VoiceEvent(kind, timestamp)
@@ -255,12 +256,12 @@ def voice_event_from_wire(a: Args, timestamp: float) -> VoiceEvent:
 
 def tablet_event_from_wire(a: Args, timestamp: float, content_id: int) -> TabletEvent:
     try:
-        kind = TabletEventKind(a.str("kind"))
+        kind = TabletEventKind(a.text("kind"))
     except ValueError:
         raise WireError(a.device, f"unknown tablet event kind {a.raw('kind')!r}") from None
     return TabletEvent(
-        kind, timestamp, content_id, a.int("choice", optional=True), a.str("choice_text", optional=True),
-        a.float("x", optional=True), a.float("y", optional=True),
+        kind, timestamp, content_id, a.integer("choice", optional=True), a.text("choice_text", optional=True),
+        a.number("x", optional=True), a.number("y", optional=True),
     )
 
 
@@ -294,7 +295,7 @@ def error_from_wire(payload: bytes, device: str) -> HalError:
     """The HAL error an error reply describes, raised in the name of the client's ``device``."""
     try:
         a = Args(decode_object(payload, device, "error reply"), device)
-        name, message = a.str("type"), a.str("message")
+        name, message = a.text("type"), a.text("message")
     except WireError as exc:
         return hal_errors.DeviceOperationError(device, f"unreadable error reply from the robot: {exc.message}")
     cls = ERROR_CLASSES.get(name, hal_errors.DeviceOperationError)

@@ -37,13 +37,13 @@ def _leds_state(leds: Leds, a: Args) -> Any:
 
 
 def _eyes_draw(eyes: Eyes, a: Args) -> None:
-    shapes = [shape_from_wire(item, a.device, f"shapes[{i}]") for i, item in enumerate(a.list("shapes"))]
-    eyes.draw(a.str("eye"), shapes)
+    shapes = [shape_from_wire(item, a.device, f"shapes[{i}]") for i, item in enumerate(a.array("shapes"))]
+    eyes.draw(a.text("eye"), shapes)
 
 
 def _floats(a: Args, key: str) -> dict[str, float]:
-    table = a.object(key)
-    return {name: table.float(name) for name in table.data}
+    table = a.table(key)
+    return {name: table.number(name) for name in table.data}
 
 
 def _servos_describe(servos: Servos, a: Args) -> Any:
@@ -52,8 +52,8 @@ def _servos_describe(servos: Servos, a: Args) -> Any:
 
 def _servos_move(servos: Servos, a: Args) -> None:
     servos.move(
-        _floats(a, "targets"), speed_dps=a.float("speed_dps", optional=True),
-        duration_s=a.float("duration_s", optional=True),
+        _floats(a, "targets"), speed_dps=a.number("speed_dps", optional=True),
+        duration_s=a.number("duration_s", optional=True),
     )
 
 
@@ -63,15 +63,15 @@ def _servos_move_plan(servos: Servos, a: Args) -> None:
     Joints sharing a speed move in one call; a speed the client computed for a timed move may
     exceed the maximum by the planner's rounding tolerance, so it is capped at the maximum.
     """
-    plan = a.object("plan")
+    plan = a.table("plan")
     groups: dict[float, dict[str, float]] = {}
     for joint in plan.data:
-        cmd = plan.object(joint)
-        speed = cmd.float("speed_dps")
+        cmd = plan.table(joint)
+        speed = cmd.number("speed_dps")
         cfg = servos.joints.get(joint)
         if cfg is not None and cfg.max_speed_dps < speed <= cfg.max_speed_dps * (1 + 1e-9):
             speed = cfg.max_speed_dps
-        groups.setdefault(speed, {})[joint] = cmd.float("target_deg")
+        groups.setdefault(speed, {})[joint] = cmd.number("target_deg")
     if not groups:
         raise WireError(a.device, "field 'plan': no joint targets given")
     for speed, targets in groups.items():
@@ -79,11 +79,11 @@ def _servos_move_plan(servos: Servos, a: Args) -> None:
 
 
 def _servos_torque(servos: Servos, a: Args) -> None:
-    servos.set_torque(a.bool("enabled"), a.str_list("joints", optional=True))
+    servos.set_torque(a.flag("enabled"), a.texts("joints", optional=True))
 
 
 def _tablet_show(tablet: Tablet, a: Args) -> int:
-    return tablet.show(content_from_wire(a.object("content")))
+    return tablet.show(content_from_wire(a.table("content")))
 
 
 COMMANDS: dict[type[Device], dict[str, Handler]] = {
@@ -91,14 +91,14 @@ COMMANDS: dict[type[Device], dict[str, Handler]] = {
     TouchSensors: {"describe": _touch_describe, "state": lambda d, a: d.state()},
     VoiceActivity: {"is_speech": lambda d, a: d.is_speech},
     Leds: {
-        "set_heart": lambda d, a: d.set_heart(a.rgb("color"), a.float("bpm", optional=True)),
-        "set_cheek": lambda d, a: d.set_cheek(a.str("side"), a.rgb("color")),
-        "set_mouth": lambda d, a: d.set_mouth(a.int("level"), a.rgb("color", optional=True)),
-        "set_brightness": lambda d, a: d.set_brightness(a.float("brightness")),
+        "set_heart": lambda d, a: d.set_heart(a.rgb("color"), a.number("bpm", optional=True)),
+        "set_cheek": lambda d, a: d.set_cheek(a.text("side"), a.rgb("color")),
+        "set_mouth": lambda d, a: d.set_mouth(a.integer("level"), a.rgb("color", optional=True)),
+        "set_brightness": lambda d, a: d.set_brightness(a.number("brightness")),
         "state": _leds_state,
     },
     Eyes: {
-        "show": lambda d, a: d.show(a.str("expression"), a.str("eye", optional=True)),
+        "show": lambda d, a: d.show(a.text("expression"), a.text("eye", optional=True)),
         "draw": _eyes_draw,
         "expressions": lambda d, a: {side: d.expression(side) for side in ("left", "right")},
     },
@@ -108,12 +108,12 @@ COMMANDS: dict[type[Device], dict[str, Handler]] = {
         "move_plan": _servos_move_plan,
         "positions": lambda d, a: d.positions(),
         "set_torque": _servos_torque,
-        "is_moving": lambda d, a: d.is_moving(a.str("joint", optional=True)),
+        "is_moving": lambda d, a: d.is_moving(a.text("joint", optional=True)),
     },
     Tablet: {"show": _tablet_show, "clear": lambda d, a: d.clear()},
     Speaker: {
-        "say": lambda d, a: d.say(a.str("text"), a.str("language", optional=True)),
-        "play": lambda d, a: d.play(a.str("sound")),
+        "say": lambda d, a: d.say(a.text("text"), a.text("language", optional=True)),
+        "play": lambda d, a: d.play(a.text("sound")),
         "is_busy": lambda d, a: d.is_busy,
         "stop": lambda d, a: d.stop(),
     },

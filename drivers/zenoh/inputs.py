@@ -57,7 +57,7 @@ class ZenohCamera(ZenohDevice, Camera):
         a = Args(self._checked(link.call("describe"), dict), self.name)
         try:
             self._info = CameraInfo(
-                color_size=_pair(a, "color_size", int), depth_size=_pair(a, "depth_size", int), fps=a.float("fps"),
+                color_size=_pair(a, "color_size", int), depth_size=_pair(a, "depth_size", int), fps=a.number("fps"),
                 depth_fov_deg=_pair(a, "depth_fov_deg", float), color_fov_deg=_pair(a, "color_fov_deg", float),
                 depth_range_mm=_pair(a, "depth_range_mm", int),
             )
@@ -95,11 +95,11 @@ class ZenohCamera(ZenohDevice, Camera):
 
 
 def _pair(a: Args, key: str, kind: type) -> Any:
-    items = a.list(key)
+    items = a.array(key)
     if len(items) != 2:
         raise WireError(a.device, f"field {key!r} must have 2 items")
     pair = Args({"0": items[0], "1": items[1]}, a.device, f"{key}.")
-    return (pair.int("0"), pair.int("1")) if kind is int else (pair.float("0"), pair.float("1"))
+    return (pair.integer("0"), pair.integer("1")) if kind is int else (pair.number("0"), pair.number("1"))
 
 
 class ZenohTouchSensors(EventDevice, TouchSensors):
@@ -115,13 +115,13 @@ class ZenohTouchSensors(EventDevice, TouchSensors):
 
     def _start(self, link: RobotLink) -> None:
         a = Args(self._checked(link.call("describe"), dict), self.name)
-        self._pads = tuple(a.str_list("pads"))
+        self._pads = tuple(a.texts("pads"))
         self._subscribe_events(link, touch_event_from_wire)
 
     def _state(self) -> dict[str, bool]:
         state = self._checked(self._call("state"), dict)
         a = Args(state, self.name)
-        return {pad: a.bool(pad) for pad in state}
+        return {pad: a.flag(pad) for pad in state}
 
     def _poll_events(self) -> list[TouchEvent]:
         return self._drain()
@@ -151,7 +151,7 @@ class ZenohTablet(EventDevice, Tablet):
 
     def _start(self, link: RobotLink) -> None:
         def parse(a: Args, timestamp: float) -> TabletEvent:
-            robot_id = a.int("content_id")
+            robot_id = a.integer("content_id")
             return tablet_event_from_wire(a, timestamp, self._ids.get(robot_id, robot_id))
 
         self._subscribe_events(link, parse)

@@ -16,7 +16,9 @@ ROBOT_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
 def check_robot_name(name: str) -> str:
     """Return ``name`` if it can be one chunk of a key expression; raise ``ValueError`` otherwise."""
     if not isinstance(name, str) or not ROBOT_NAME.match(name):
-        raise ValueError(f"robot name must be 1-64 letters, digits, '_', '-' or '.', starting alphanumeric; got {name!r}")
+        raise ValueError(
+            f"robot name must be 1-64 letters, digits, '_', '-' or '.', starting alphanumeric; got {name!r}"
+        )
     return name
 
 

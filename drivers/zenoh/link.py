@@ -10,6 +10,7 @@ and frame timestamps are comparable with the client's ``clock.now()``.
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -103,16 +104,12 @@ class RobotLink:
 
     def close(self) -> None:
         for entity in reversed(self._declared):
-            try:
+            with contextlib.suppress(zenoh.ZError):
                 entity.undeclare()
-            except zenoh.ZError:
-                pass
         self._declared.clear()
         if self._session is not None:
-            try:
+            with contextlib.suppress(zenoh.ZError):
                 self._session.close()
-            except zenoh.ZError:
-                pass
         self._session = None
         self._alive.clear()
 
@@ -159,7 +156,9 @@ class RobotLink:
         except zenoh.ZError as exc:
             raise DeviceDisconnectedError(self.device, f"Zenoh failed: {exc}") from None
         except WireError as exc:
-            raise DeviceDisconnectedError(self.device, f"unreadable reply from robot {self.robot!r}: {exc.message}")
+            raise DeviceDisconnectedError(
+                self.device, f"unreadable reply from robot {self.robot!r}: {exc.message}"
+            ) from None
         self._require_alive()
         raise DeviceTimeoutError(self.device, f"robot {self.robot!r} did not answer {what} within {wait} s")
 
@@ -186,7 +185,7 @@ class RobotLink:
             result = self._query(keys.clock_key(self.robot), {}, None, "clock")
             t1 = self.clock.now()
             try:
-                robot_now = Args({"now": result}, self.device).float("now")
+                robot_now = Args({"now": result}, self.device).number("now")
             except WireError as exc:
                 raise DeviceInitError(self.device, f"robot clock reply: {exc.message}") from None
             lower = robot_now - t1

@@ -61,13 +61,13 @@ class ZenohServos(ZenohDevice, Servos):
 
     def _start(self, link: RobotLink) -> None:
         a = Args(self._checked(link.call("describe"), dict), self.name)
-        table = a.object("joints")
+        table = a.table("joints")
         joints = {}
         try:
             for name in table.data:
-                j = table.object(name)
+                j = table.table(name)
                 joints[name] = JointConfig(
-                    j.float("min_deg"), j.float("max_deg"), j.float("max_speed_dps"), j.float("rest_deg")
+                    j.number("min_deg"), j.number("max_deg"), j.number("max_speed_dps"), j.number("rest_deg")
                 )
         except (WireError, ValueError) as exc:
             raise DeviceDisconnectedError(self.name, f"robot joint limits: {exc}") from None
@@ -80,7 +80,7 @@ class ZenohServos(ZenohDevice, Servos):
     def _positions(self) -> dict[str, float]:
         positions = self._checked(self._call("positions"), dict)
         a = Args(positions, self.name)
-        return {joint: a.float(joint) for joint in positions}
+        return {joint: a.number(joint) for joint in positions}
 
     def _set_torque(self, enabled: bool, joints: list[str]) -> None:
         self._call("set_torque", enabled=enabled, joints=joints)

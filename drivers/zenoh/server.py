@@ -10,6 +10,7 @@ request gets one error reply and the server goes on.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 from collections.abc import Callable
@@ -112,19 +113,15 @@ class RobotServer:
         """Withdraw the liveliness token first (clients see the robot go), then everything else."""
         self._stop.set()
         for entity in reversed(self._declared):
-            try:
+            with contextlib.suppress(zenoh.ZError):
                 entity.undeclare()
-            except zenoh.ZError:
-                pass
         self._declared.clear()
         for thread in self._threads:
             thread.join(timeout=3.0)
         self._threads.clear()
         for publisher in self._publishers.values():
-            try:
+            with contextlib.suppress(zenoh.ZError):
                 publisher.undeclare()
-            except zenoh.ZError:
-                pass
         self._publishers.clear()
         if self.session is not None:
             self.session.close()
@@ -157,7 +154,7 @@ class RobotServer:
 
     def _put(self, kind: str, topic: str, payload: bytes, *, only_if_matched: bool = False) -> bool:
         publisher = self._publishers.get(keys.topic_key(self.options.robot, kind, topic))
-        if publisher is None or (only_if_matched and not publisher.matching_status.matching):
+        if publisher is None or (only_if_matched and not _watched(publisher)):
             return False
         publisher.put(payload)
         return True
@@ -243,7 +240,7 @@ class RobotServer:
     def _publish_servo_state(self) -> None:
         servos = self.robot.devices.get("servos")
         publisher = self._publishers.get(keys.topic_key(self.options.robot, "servos", "state"))
-        if servos is None or publisher is None or not publisher.matching_status.matching:
+        if servos is None or publisher is None or not _watched(publisher):
             return
         with self._locks["servos"]:
             positions = self.robot.servos.positions()
@@ -264,7 +261,7 @@ class RobotServer:
     def _publish_frame(self) -> None:
         """Read frames at the camera's pace; publish at most ``camera_fps`` of them, only when watched."""
         publisher = self._publishers.get(keys.topic_key(self.options.robot, "camera", "frame"))
-        if publisher is None or not publisher.matching_status.matching:
+        if publisher is None or not _watched(publisher):
             self._stop.wait(0.05)
             return
         o = self.options
@@ -275,6 +272,12 @@ class RobotServer:
             return
         self._last_frame_at = frame.timestamp
         publisher.put(encode_frame(frame, o.camera_encoding, o.jpeg_quality))
+
+
+def _watched(publisher: zenoh.Publisher) -> bool:
+    """Whether anyone subscribes to ``publisher`` (nothing is read or encoded for nobody)."""
+    status: Any = publisher.matching_status
+    return bool(getattr(status, "matching", status))
 
 
 def _health(device: Device) -> dict[str, Any]:

@@ -53,13 +53,17 @@ class ServedRobot:
     port: int
     zenoh_config: str | None = None
     extra_args: list[str] = field(default_factory=list)
+    endpoint_override: str | None = None
+    """The endpoint to serve on, when not plain TCP (``tls/127.0.0.1:PORT``)."""
+    session_config: str | None = None
+    """The Zenoh config of the test-side session (its certificate, on TLS)."""
     process: subprocess.Popen[bytes] | None = None
     session: zenoh.Session | None = None
     log: Path | None = None
 
     @property
     def endpoint(self) -> str:
-        return f"tcp/127.0.0.1:{self.port}"
+        return self.endpoint_override or f"tcp/127.0.0.1:{self.port}"
 
     def params(self, **overrides: Any) -> ZenohParams:
         values: dict[str, Any] = {"robot": self.robot, "connect": self.endpoint, "timeout_s": 5.0,
@@ -74,7 +78,7 @@ class ServedRobot:
         with self.log.open("ab") as log:
             self.process = subprocess.Popen(cmd, cwd=ROOT, stdin=subprocess.PIPE, stdout=log, stderr=log)
         if self.session is None:
-            self.session = zenoh.open(zenoh_config(connect=[self.endpoint]))
+            self.session = zenoh.open(zenoh_config(connect=[self.endpoint], config_file=self.session_config))
         if not wait_for_robot(self.session, self.robot, READY_TIMEOUT_S):
             self.stop()
             raise RuntimeError(f"served robot did not come up: {self.log.read_text()[-2000:]}")

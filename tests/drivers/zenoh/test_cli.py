@@ -135,8 +135,8 @@ def test_fleet_with_no_robot_says_so(capsys: pytest.CaptureFixture[str]) -> None
 
 def test_sigterm_stops_serve_cleanly(tmp_path: Path) -> None:
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    process = subprocess.Popen([sys.executable, "-m", "mini_hw.cli", "serve", "--robot", "stopme", "--listen", endpoint],
-                               cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    cmd = [sys.executable, "-m", "mini_hw.cli", "serve", "--robot", "stopme", "--listen", endpoint]
+    process = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     with zenoh.open(zenoh_config(connect=[endpoint])) as session:
         assert wait_for_robot(session, "stopme", 30.0)
         process.send_signal(signal.SIGTERM)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -80,20 +82,16 @@ def test_truncated_frames_are_frame_errors(cut: int) -> None:
 
 @given(st.binary(max_size=200))
 def test_any_bytes_are_a_frame_or_a_frame_error(data: bytes) -> None:
-    try:
+    with contextlib.suppress(FrameError):
         decode_frame(data)
-    except FrameError:
-        pass
 
 
 @given(st.integers(0, HEADER.size - 1), st.integers(0, 255))
 def test_a_corrupted_header_byte_is_caught(position: int, value: int) -> None:
     data = bytearray(encode_frame(frame(), "jpeg", 50))
     data[position] = value
-    try:
+    with contextlib.suppress(FrameError):
         decode_frame(bytes(data))
-    except FrameError:
-        pass
 
 
 shapes = [Clear(RGB(1, 2, 3)), Circle(1, 2, 3, RGB(4, 5, 6), False), Rectangle(0, 0, 9, 9, RGB(0, 0, 0)),
