@@ -18,7 +18,7 @@ from drivers.zenoh.codec import (
 )
 from drivers.zenoh.frames import decode_frame, read_header
 from drivers.zenoh.link import RobotLink
-from mini_hw.clock import Clock, deadline, remaining
+from mini_hw.clock import Clock, deadline
 from mini_hw.devices import (
     Camera,
     CameraInfo,
@@ -84,7 +84,7 @@ class ZenohCamera(ZenohDevice, Camera):
             while self._latest is None or self._latest_number == self._returned_number:
                 if not self.link.alive:
                     raise DeviceDisconnectedError(self.name, f"robot {self.params.robot!r} is gone")
-                left = remaining(self.clock, until)
+                left = None if until is None else max(0.0, until - self.clock.now())
                 if left == 0:
                     raise DeviceTimeoutError(self.name, f"no frame from robot {self.params.robot!r} within {timeout} s")
                 self._cond.wait(ALIVE_CHECK_S if left is None else min(left, ALIVE_CHECK_S))
