@@ -9,6 +9,8 @@ Run by hand (not a test)::
   a loopback port), p50 / p99 / max;
 - touch -> event: a pad touched in the robot's process until the event reaches a subscriber in
   this one (both stamp with CLOCK_MONOTONIC, so the difference is the latency);
+- DMS loop: ``run_on_robot`` with camera perception on the local fakes and on the served robot,
+  the intervals between ticks (how steady the loop is);
 - camera: 30 fps 1280x720 RGB-D frames through Zenoh (raw and JPEG), received rate, latency and
   the CPU both processes spend, next to reading the fake camera in-process.
 """
@@ -143,11 +145,38 @@ def bench_camera(logs: Path, seconds: float) -> None:
             served.close()
 
 
+def bench_dms(served: ServedRobot, seconds: float, tick_s: float) -> None:
+    """The DMS loop (camera perception) on the local fakes and on the served robot: tick intervals."""
+    from dms.params import DmsParams
+    from dms.run import run_on_robot
+    from dms.sources import make_position_source
+    from mini_hw.config import parse_config
+    from mini_hw.devices import DEVICE_KINDS
+    from mini_hw.robot import Robot
+
+    print(f"\n### DMS loop, tick {tick_s * 1000:.0f} ms, camera perception, {seconds:.0f} s each\n")
+    print("| robot | ticks | interval p50 ms | p99 ms | max ms |\n| --- | --- | --- | --- | --- |")
+    remote = {kind: {"driver": "zenoh", "robot": served.robot, "connect": served.endpoint} for kind in DEVICE_KINDS}
+    for label, robot in (("local fakes", Robot.from_config(None)),
+                         ("zenoh (fakes served on loopback)", Robot.from_config(parse_config(remote)))):
+        stamps: list[float] = []
+        robot.open()
+        try:
+            source = make_position_source("camera", robot, robot.clock)
+            run_on_robot(robot, source, DmsParams(tick_s=tick_s), duration_s=seconds,
+                         on_tick=lambda _tick, out=stamps: out.append(time.monotonic()))
+        finally:
+            robot.close()
+        row(label, [b - a for a, b in zip(stamps, stamps[1:], strict=False)])
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--calls", type=int, default=2000)
     ap.add_argument("--touches", type=int, default=300)
     ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--dms-seconds", type=float, default=30.0)
+    ap.add_argument("--tick-ms", type=float, default=100.0)
     args = ap.parse_args()
     print(f"python {platform.python_version()}, {platform.machine()}, {os.cpu_count()} cores, "
           f"eclipse-zenoh {metadata.version('eclipse-zenoh')}, load average {os.getloadavg()[0]:.1f}")
@@ -159,6 +188,7 @@ def main() -> int:
         try:
             bench_round_trips(served, args.calls)
             bench_touch(served, args.touches)
+            bench_dms(served, args.dms_seconds, args.tick_ms / 1000)
         finally:
             served.close()
         bench_camera(logs, args.seconds)

@@ -155,8 +155,8 @@ class EventDevice(ZenohDevice):
 
     def _drain(self) -> list[Any]:
         events = self._events.drain()
-        if not events and not self.link.alive:
-            self.link.call("flush")  # raises DeviceDisconnectedError
+        if not events:
+            self.link.require_alive()  # events received before the robot went are still returned
         return events
 
     def sync_events(self, timeout: float | None = None) -> None:

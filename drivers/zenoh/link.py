@@ -124,7 +124,8 @@ class RobotLink:
         if present != was and self._on_presence is not None:
             self._on_presence(present)
 
-    def _require_alive(self) -> None:
+    def require_alive(self) -> None:
+        """Raise :class:`DeviceDisconnectedError` unless the robot's liveliness token is present."""
         if not self._alive.is_set():
             raise DeviceDisconnectedError(
                 self.device, f"robot {self.robot!r} is gone (no liveliness token from {self.params.connect})"
@@ -132,7 +133,7 @@ class RobotLink:
 
     def call(self, method: str, args: dict[str, Any] | None = None, timeout: float | None = None) -> Any:
         """Run ``method`` on the robot's device and return its result, or raise the HAL error it raised."""
-        self._require_alive()
+        self.require_alive()
         if self._resync:
             self._resync = False
             self._sync_clock()
@@ -159,7 +160,7 @@ class RobotLink:
             raise DeviceDisconnectedError(
                 self.device, f"unreadable reply from robot {self.robot!r}: {exc.message}"
             ) from None
-        self._require_alive()
+        self.require_alive()
         raise DeviceTimeoutError(self.device, f"robot {self.robot!r} did not answer {what} within {wait} s")
 
     def subscribe(self, topic: str, callback: Callable[[zenoh.Sample], None]) -> None:

@@ -33,7 +33,7 @@ from drivers.zenoh.handlers import commands_for
 from drivers.zenoh.session import DEFAULT_ENDPOINT, open_session, zenoh_config
 from mini_hw.device import Device
 from mini_hw.devices import Tablet, TouchSensors, VoiceActivity
-from mini_hw.errors import HalError
+from mini_hw.errors import DeviceOperationError, HalError
 from mini_hw.robot import Robot
 
 log = logging.getLogger(__name__)
@@ -83,6 +83,8 @@ class RobotServer:
         self._dms_state: Any = None
         self._started_at = robot.clock.now()
         self._last_frame_at: float | None = None
+        self._failing_until: dict[str, float] = {}
+        """Input devices whose polling failed: not polled again before this clock time."""
 
     # -- lifecycle -------------------------------------------------------------------------------
     def start(self) -> None:
@@ -229,13 +231,26 @@ class RobotServer:
             return self._seq[kind]
 
     def _pump_events(self) -> None:
+        """Poll every input device; one that fails is said once on ``faults`` and retried at the
+        health period, without holding up the others' events."""
+        now = self.robot.clock.now()
         for kind, device in self.robot.devices.items():
-            if isinstance(device, EVENT_DEVICES):
-                try:
-                    self._flush(kind)
-                except HalError as exc:
-                    self._put(kind, "faults", encode({"device": kind, "error": error_to_wire(exc)}))
-                    self._stop.wait(self.options.health_period_s)
+            if not isinstance(device, EVENT_DEVICES) or now < self._failing_until.get(kind, now):
+                continue
+            try:
+                self._flush(kind)
+            except HalError as exc:
+                if kind not in self._failing_until:
+                    self._put_fault(kind, now, exc)
+                self._failing_until[kind] = now + self.options.health_period_s
+                continue
+            if self._failing_until.pop(kind, None) is not None:
+                self._put_fault(kind, now, None)
+
+    def _put_fault(self, kind: str, timestamp: float, error: BaseException | None) -> None:
+        wire = error_to_wire(error) if error is not None else None
+        message = {"device": kind, "timestamp": timestamp, "recovered": error is None, "error": wire}
+        self._put(kind, "faults", encode(message))
 
     def _publish_servo_state(self) -> None:
         servos = self.robot.devices.get("servos")
@@ -254,9 +269,10 @@ class RobotServer:
                 health = _health(device)
             self._put(kind, "health", encode({"timestamp": now, **health}))
         for fault in self.robot.poll_faults():
-            error = error_to_wire(fault.error) if fault.error is not None else None
-            message = {"device": fault.device, "timestamp": fault.timestamp, "recovered": fault.recovered}
-            self._put(fault.device, "faults", encode({**message, "error": error}))
+            error = fault.error if fault.error is not None or fault.recovered else DeviceOperationError(
+                fault.device, "fault"
+            )
+            self._put_fault(fault.device, fault.timestamp, None if fault.recovered else error)
 
     def _publish_frame(self) -> None:
         """Read frames at the camera's pace; publish at most ``camera_fps`` of them, only when watched."""

@@ -144,3 +144,9 @@ def test_sigterm_stops_serve_cleanly(tmp_path: Path) -> None:
         assert process.returncode == 0, err
         assert "robot 'stopme' on" in out
         assert wait_for_robot(session, "stopme", 15.0, present=False)
+
+
+def test_serve_on_a_port_in_use_is_one_line_and_exit_1(serve: Serve, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["serve", "--robot", "second", "--listen", serve.endpoint]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot open a Zenoh session" in err[0], err

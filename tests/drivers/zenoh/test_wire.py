@@ -226,3 +226,23 @@ def test_invalid_command_error_class_is_kept(served: ServedRobot) -> None:
     with ZenohLeds(served.params(), name="leds") as leds, pytest.raises(InvalidCommandError) as info:
         leds.link.call("set_mouth", {"level": 12})
     assert type(info.value) is InvalidCommandError
+
+
+def test_a_failing_input_is_reported_as_a_fault_and_does_not_hold_up_the_others(served: ServedRobot) -> None:
+    from drivers.zenoh.inputs import ZenohVoiceActivity
+    from mini_hw.devices import VoiceEventKind
+
+    with ZenohTouchSensors(served.params(), name="touch") as touch, \
+            ZenohVoiceActivity(served.params(), name="voice") as voice:
+        served.world("touch", "inject_fault", "disconnect")
+        try:
+            assert _eventually(lambda: any(isinstance(f.error, DeviceDisconnectedError) for f in touch.poll_faults()),
+                               15.0)
+            voice.poll_events()
+            served.world("voice", "start_speech")
+            voice.sync_events()
+            assert [e.kind for e in voice.poll_events()] == [VoiceEventKind.SPEECH_STARTED]
+            served.world("voice", "end_speech")
+        finally:
+            served.world("touch", "clear_fault")
+        assert _eventually(lambda: any(f.recovered for f in touch.poll_faults()), 15.0)
