@@ -9,7 +9,7 @@ import threading
 from pathlib import Path
 from typing import Any
 
-from drivers.zenoh.session import DEFAULT_ENDPOINT, is_loopback_endpoint
+from drivers.zenoh.endpoints import DEFAULT_ENDPOINT, is_loopback_endpoint
 
 EXIT_USAGE = 2
 
@@ -43,7 +43,18 @@ def _usage_error(message: str) -> int:
     return EXIT_USAGE
 
 
+def _zenoh_missing() -> bool:
+    try:
+        import zenoh  # noqa: F401
+    except ImportError as exc:
+        print(f"mini: needs eclipse-zenoh (pip install 'mini-hw[zenoh]'): {exc}", file=sys.stderr)
+        return True
+    return False
+
+
 def run_serve(args: argparse.Namespace) -> int:
+    if _zenoh_missing():
+        return 1
     from drivers.zenoh.server import RobotServer, ServeOptions
     from mini_hw.robot import Robot
 
@@ -108,6 +119,8 @@ def _toml_str(text: str) -> str:
 
 
 def run_fleet(args: argparse.Namespace) -> int:
+    if _zenoh_missing():
+        return 1
     from drivers.zenoh.fleet import format_fleet, list_robots, robot_status
     from drivers.zenoh.session import open_session, zenoh_config
 

@@ -20,7 +20,8 @@ import zenoh
 
 from drivers.zenoh import keys
 from drivers.zenoh.codec import Args, WireError, decode_object, encode, error_from_wire
-from drivers.zenoh.session import DEFAULT_ENDPOINT, open_session, zenoh_config
+from drivers.zenoh.endpoints import DEFAULT_ENDPOINT
+from drivers.zenoh.session import open_session, zenoh_config
 from mini_hw.clock import Clock
 from mini_hw.errors import DeviceDisconnectedError, DeviceInitError, DeviceTimeoutError
 

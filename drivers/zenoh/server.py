@@ -28,9 +28,10 @@ from drivers.zenoh.codec import (
     error_to_wire,
     event_to_wire,
 )
+from drivers.zenoh.endpoints import DEFAULT_ENDPOINT
 from drivers.zenoh.frames import encode_frame
 from drivers.zenoh.handlers import commands_for
-from drivers.zenoh.session import DEFAULT_ENDPOINT, open_session, zenoh_config
+from drivers.zenoh.session import open_session, zenoh_config
 from mini_hw.device import Device
 from mini_hw.devices import Tablet, TouchSensors, VoiceActivity
 from mini_hw.errors import DeviceOperationError, HalError

@@ -9,15 +9,12 @@ config override its ``listen``/``connect`` lists.
 
 from __future__ import annotations
 
-import ipaddress
 import json
 from pathlib import Path
 
 import zenoh
 
 from mini_hw.errors import DeviceInitError
-
-DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 
 
 def zenoh_config(
@@ -52,15 +49,3 @@ def open_session(config: zenoh.Config, device: str = "zenoh") -> zenoh.Session:
         return zenoh.open(config)
     except zenoh.ZError as exc:
         raise DeviceInitError(device, f"cannot open a Zenoh session: {exc}") from None
-
-
-def is_loopback_endpoint(endpoint: str) -> bool:
-    """Whether a Zenoh endpoint (``proto/host:port``) stays on this machine."""
-    _, _, address = endpoint.partition("/")
-    host = address.rsplit(":", 1)[0].strip("[]").split("#", 1)[0]
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False

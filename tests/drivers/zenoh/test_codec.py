@@ -21,9 +21,9 @@ from drivers.zenoh.codec import (
     shape_from_wire,
     shape_to_wire,
 )
+from drivers.zenoh.endpoints import is_loopback_endpoint
 from drivers.zenoh.frames import HEADER, decode_frame, encode_frame
 from drivers.zenoh.keys import check_robot_name, robot_of
-from drivers.zenoh.session import is_loopback_endpoint
 from mini_hw.devices import (
     RGB,
     Circle,
