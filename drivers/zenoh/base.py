@@ -18,6 +18,10 @@ from mini_hw.events import EventQueue
 
 E = TypeVar("E")
 
+READS = frozenset({"describe", "health", "state", "positions", "is_moving", "is_speech", "is_busy", "flush",
+                   "expressions"})
+"""Methods that only read: every other call is a command that changes something on the robot."""
+
 
 class ZenohDevice(Device):
     """Mixed in before a device interface: ``class ZenohLeds(ZenohDevice, Leds)``.
@@ -33,6 +37,8 @@ class ZenohDevice(Device):
     def __init__(self, params: Any = None, *, clock: Clock | None = None, name: str | None = None):
         super().__init__(params, clock=clock, name=name)
         self._link: RobotLink | None = None
+        self.commands_sent = 0
+        """Commands sent to the robot so far; an argument the interface refuses never gets here."""
 
     def _open(self) -> None:
         link = RobotLink(self.params, self.kind, self.name, self.clock, self._on_presence)
@@ -60,7 +66,10 @@ class ZenohDevice(Device):
         return self._link
 
     def _call(self, method: str, **args: Any) -> Any:
-        return self.link.call(method, args)
+        link = self.link
+        if method not in READS:
+            self.commands_sent += 1
+        return link.call(method, args)
 
     def health(self) -> DeviceHealth:
         """The robot's own health of this device, or why it cannot be reached."""

@@ -32,7 +32,7 @@ from mini_hw.devices import (
     VoiceEvent,
     VoiceEventKind,
 )
-from mini_hw.errors import HalError, InvalidCommandError
+from mini_hw.errors import HalError, InvalidArgumentTypeError, InvalidCommandError
 
 MAX_PAYLOAD = 1 << 20
 """Largest JSON payload accepted (1 MiB); frames use their own binary layout."""
@@ -42,6 +42,10 @@ MAX_ITEMS = 4096
 
 class WireError(InvalidCommandError):
     """A payload from the wire is malformed; the message names the field."""
+
+
+class WireTypeError(WireError, InvalidArgumentTypeError):
+    """A field of a payload has the wrong JSON type (sent as the HAL's ``InvalidArgumentTypeError``)."""
 
 
 def encode(value: Any) -> bytes:
@@ -76,7 +80,7 @@ class Args:
         self.where = where
 
     def _fail(self, key: str, message: str) -> WireError:
-        return WireError(self.device, f"field {self.where + key!r}: {message}")
+        return WireTypeError(self.device, f"field {self.where + key!r}: {message}")
 
     def has(self, key: str) -> bool:
         return self.data.get(key) is not None

@@ -82,6 +82,16 @@ def _servos_torque(servos: Servos, a: Args) -> None:
     servos.set_torque(a.flag("enabled"), a.texts("joints", optional=True))
 
 
+def _speaker_describe(speaker: Speaker, a: Args) -> Any:
+    return dataclasses.asdict(speaker.info)
+
+
+def _tablet_describe(tablet: Tablet, a: Args) -> Any:
+    info = tablet.info
+    return {"media_types": {k: list(v) for k, v in info.media_types.items()}, "max_options": info.max_options,
+            "max_text_chars": info.max_text_chars}
+
+
 def _tablet_show(tablet: Tablet, a: Args) -> int:
     return tablet.show(content_from_wire(a.table("content")))
 
@@ -110,8 +120,9 @@ COMMANDS: dict[type[Device], dict[str, Handler]] = {
         "set_torque": _servos_torque,
         "is_moving": lambda d, a: d.is_moving(a.text("joint", optional=True)),
     },
-    Tablet: {"show": _tablet_show, "clear": lambda d, a: d.clear()},
+    Tablet: {"describe": _tablet_describe, "show": _tablet_show, "clear": lambda d, a: d.clear()},
     Speaker: {
+        "describe": _speaker_describe,
         "say": lambda d, a: d.say(a.text("text"), a.text("language", optional=True)),
         "play": lambda d, a: d.play(a.text("sound")),
         "is_busy": lambda d, a: d.is_busy,

@@ -26,6 +26,7 @@ from mini_hw.devices import (
     Tablet,
     TabletContent,
     TabletEvent,
+    TabletInfo,
     TouchEvent,
     TouchSensors,
     VoiceActivity,
@@ -148,8 +149,24 @@ class ZenohTablet(EventDevice, Tablet):
     def __init__(self, params: Any = None, *, clock: Clock | None = None, name: str | None = None):
         super().__init__(params, clock=clock, name=name)
         self._ids: dict[int, int] = {}
+        self._info = TabletInfo()
+
+    @property
+    def info(self) -> TabletInfo:
+        """What the robot's tablet shows, fetched at open (the defaults before)."""
+        return self._info
 
     def _start(self, link: RobotLink) -> None:
+        a = Args(self._checked(link.call("describe"), dict), self.name)
+        try:
+            media = a.table("media_types")
+            self._info = TabletInfo(
+                media_types={kind: tuple(media.texts(kind)) for kind in media.data},
+                max_options=a.integer("max_options"), max_text_chars=a.integer("max_text_chars"),
+            )
+        except (WireError, ValueError) as exc:
+            raise DeviceDisconnectedError(self.name, f"robot tablet description: {exc}") from None
+
         def parse(a: Args, timestamp: float) -> TabletEvent:
             robot_id = a.integer("content_id")
             return tablet_event_from_wire(a, timestamp, self._ids.get(robot_id, robot_id))

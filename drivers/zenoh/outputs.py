@@ -22,6 +22,7 @@ from mini_hw.devices import (
     Servos,
     Shape,
     Speaker,
+    SpeakerInfo,
 )
 from mini_hw.errors import DeviceDisconnectedError
 
@@ -91,6 +92,25 @@ class ZenohServos(ZenohDevice, Servos):
 
 class ZenohSpeaker(ZenohDevice, Speaker):
     """The robot's speaker; the robot's own LEDs follow its speech (the client's are not used)."""
+
+    def __init__(self, params: Any = None, *, clock: Clock | None = None, name: str | None = None):
+        super().__init__(params, clock=clock, name=name)
+        self._info = SpeakerInfo()
+
+    @property
+    def info(self) -> SpeakerInfo:
+        """The robot speaker's languages and sounds, fetched at open (the defaults before)."""
+        return self._info
+
+    def _start(self, link: RobotLink) -> None:
+        a = Args(self._checked(link.call("describe"), dict), self.name)
+        try:
+            self._info = SpeakerInfo(
+                languages=tuple(a.texts("languages")), default_language=a.text("default_language"),
+                sounds=tuple(a.texts("sounds")), max_text_chars=a.integer("max_text_chars"),
+            )
+        except (WireError, ValueError) as exc:
+            raise DeviceDisconnectedError(self.name, f"robot speaker description: {exc}") from None
 
     def _say(self, text: str, language: str | None) -> None:
         self._call("say", text=text, language=language)

@@ -8,7 +8,7 @@ import pytest
 
 from drivers.zenoh.inputs import ZenohCamera, ZenohTablet, ZenohTouchSensors, ZenohVoiceActivity
 from drivers.zenoh.outputs import ZenohEyes, ZenohLeds, ZenohServos, ZenohSpeaker
-from tests.contract.kit import (
+from mini_hw.testing.contract import (
     CameraContract,
     EyesContract,
     LedsContract,
@@ -36,6 +36,10 @@ class Served:
 
     def wait_for_events(self, device: Any) -> None:
         device.sync_events()
+
+    def sent_count(self, device: Any) -> int | None:
+        """Commands this client sent: a bad argument must be refused here, before the wire."""
+        return int(device.commands_sent)
 
 
 class TestZenohCamera(Served, CameraContract):

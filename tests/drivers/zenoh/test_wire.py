@@ -85,10 +85,10 @@ def test_a_fault_on_the_robot_is_the_same_error_here(served: ServedRobot) -> Non
         ("leds", "explode", b"{}", "unknown method 'explode'"),
         ("eyes", "draw", b'{"eye": "left", "shapes": [{"type": "star"}]}', "shapes[0].type"),
         ("eyes", "draw", b'{"eye": "left", "shapes": [{"type": "circle", "x": 500, "y": 1, "r": 2, '
-                         b'"color": [1, 1, 1]}]}', "off the"),
+                         b'"color": [1, 1, 1]}]}', "Circle.x must be in [0, 127]"),
         ("servos", "move", b'{"targets": {"base": "far"}}', "'targets.base'"),
         ("servos", "move_plan", b'{"plan": {}}', "no joint targets"),
-        ("tablet", "show", b'{"content": {"type": "menu", "prompt": "x", "options": []}}', "at least one option"),
+        ("tablet", "show", b'{"content": {"type": "menu", "prompt": "x", "options": []}}', "needs at least 1 item"),
         ("speaker", "say", b'{"text": 42}', "'text': must be a string"),
         ("speaker", "say", b"{" * 100_000, "not JSON"),
     ],
@@ -98,7 +98,7 @@ def test_malformed_or_invalid_payload_gets_one_clear_error(
 ) -> None:
     kind, reply = raw_call(served, device, method, payload)
     assert kind == "err"
-    assert reply["type"] in ("InvalidCommandError", "WireError", "JointLimitError")
+    assert reply["type"] in ("InvalidCommandError", "InvalidArgumentTypeError", "JointLimitError")
     assert expect in reply["message"]
     assert raw_call(served, "leds", "state", b"")[0] == "ok"  # still serving
 
