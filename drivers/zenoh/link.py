@@ -14,7 +14,7 @@ import contextlib
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Annotated, Any
 
 import zenoh
 
@@ -24,6 +24,7 @@ from drivers.zenoh.endpoints import DEFAULT_ENDPOINT
 from drivers.zenoh.session import open_session, zenoh_config
 from mini_hw.clock import Clock
 from mini_hw.errors import DeviceDisconnectedError, DeviceInitError, DeviceTimeoutError
+from mini_hw.params import Between, PathSpec
 
 CLOCK_SAMPLES = 3
 
@@ -36,11 +37,11 @@ class ZenohParams:
     """The name the robot is served under (``mini serve --robot NAME``)."""
     connect: str = DEFAULT_ENDPOINT
     """The Zenoh endpoint of the robot (``tcp/host:port``, or ``tls/host:port`` with a config)."""
-    zenoh_config: str | None = None
+    zenoh_config: Annotated[str, PathSpec("file")] | None = None
     """A Zenoh JSON5 config file (TLS certificates, access control, routers); see docs/remote.md."""
-    timeout_s: float = 2.0
+    timeout_s: Annotated[float, Between(0, 3600, open_lo=True)] = 2.0
     """How long a command waits for the robot's answer before :class:`DeviceTimeoutError`."""
-    connect_timeout_s: float = 5.0
+    connect_timeout_s: Annotated[float, Between(0, 3600, open_lo=True)] = 5.0
     """How long ``open()`` waits for the robot's liveliness token before :class:`DeviceInitError`."""
 
     def __post_init__(self) -> None:
