@@ -5,8 +5,11 @@ CRC bug shared by both would pass every driver test. Here the vendor's SDK (its 
 handlers, CRC table, group sync read/write) talks to the emulator over the same pty a driver uses:
 what it accepts is what a real servo would have to answer.
 
-The SDK waits on the wall clock (it polls the port until its packet timeout, ~34 ms); those waits
-end as soon as the emulator's reply arrives, so these tests are fast and do not depend on timing.
+The SDK waits on the wall clock, polling the port until its packet timeout. Its own timeout
+(~34 ms, made for a USB adapter's latency timer) is shorter than an emulator thread can be kept
+waiting on a loaded 2-core CI machine, so the peer's port allows :data:`REPLY_TIMEOUT_MS`; a wait
+ends as soon as the reply arrives, so the tests stay fast and do not depend on timing luck (only
+the two that expect silence wait the whole timeout).
 """
 
 from __future__ import annotations
@@ -25,6 +28,15 @@ from tests.drivers.serial.conftest import serving
 
 IDS = [1, 2, 3, 4, 5]
 BAUD = 1_000_000
+REPLY_TIMEOUT_MS = 500.0
+
+
+class PatientPortHandler(sdk.PortHandler):  # type: ignore[misc]
+    """The SDK's port, waiting up to :data:`REPLY_TIMEOUT_MS` for each status packet."""
+
+    def setPacketTimeout(self, packet_length: int) -> None:  # noqa: N802 (the SDK's name)
+        super().setPacketTimeout(packet_length)
+        self.packet_timeout = max(self.packet_timeout, REPLY_TIMEOUT_MS)
 
 
 class Peer:
@@ -33,7 +45,7 @@ class Peer:
     def __init__(self, emulator: DynamixelEmulator, protocol: float) -> None:
         self.emulator = emulator
         self.table = emulator.table
-        self.port = sdk.PortHandler(emulator.path)
+        self.port = PatientPortHandler(emulator.path)
         self.packet = sdk.PacketHandler(protocol)
         assert self.port.openPort() and self.port.setBaudRate(BAUD)
 
