@@ -50,6 +50,7 @@ from dms.pacing import tick_times
 from dms.params import DmsParams, PhaseParams
 from dms.policy import DEFAULT_USER, PolicyBook, UserLearning
 from dms.records import Tick, UserInput, read_user
+from dms.telemetry.topics import DMS_Q_UPDATE, DMS_STATE, q_update_message, state_message
 from dms.user_position import UserPosition, UserPositionSource
 from mini_hw.errors import HalError
 from mini_hw.robot import Robot
@@ -95,6 +96,7 @@ class DmsLoop:
         p = self.params
         self.drives = [Drive(d, self.clock.now()) for d in p.drives]
         self._motivation_names = p.motivations
+        self._drive_names = tuple(d.name for d in p.drives)
         self._levels = tuple(d.activation_level for d in p.drives)
         self._stimuli = tuple(d.stimulus for d in p.drives)
         self._when = tuple(d.stimulus_when for d in p.drives)
@@ -280,7 +282,7 @@ class DmsLoop:
 
     def _record(self, now: float, motivations: tuple[float, ...], dominant: str | None) -> Tick:
         behaviour = self.behaviour
-        return Tick(
+        record = Tick(
             now,
             self.phase.name,
             tuple(d.value for d in self.drives),
@@ -290,6 +292,9 @@ class DmsLoop:
             behaviour.action if behaviour is not None else None,
             100.0 * (self._ideal - sum(d.value for d in self.drives)) / self._ideal,
         )
+        if DMS_STATE.subscribed:  # the one place a tick leaves the loop for the telemetry
+            DMS_STATE.publish(now, state_message(record, self._drive_names, self._motivation_names, self.user_id))
+        return record
 
     # -- internals ---------------------------------------------------------------------------
     def _motivate(self, values: list[float], user_present: bool) -> tuple[tuple[float, ...], str | None]:
@@ -375,10 +380,12 @@ class DmsLoop:
                 now, learning.user_id, opened.action, opened.state[0], opened.state[1], reason or "done",
                 reward, next_state[0] or "none", next_state[1], "-" if q_after is None else f"{q_after:.2f}",
             )  # fmt: skip
-        if self.on_decision is not None:
-            self.on_decision(
-                Decision(
-                    learning.user_id, opened.t, now, opened.state, opened.action, reward, next_state,
-                    completed, reason, phase.name, q_after,
-                )
+        if self.on_decision is not None or DMS_Q_UPDATE.subscribed:
+            decision = Decision(
+                learning.user_id, opened.t, now, opened.state, opened.action, reward, next_state,
+                completed, reason, phase.name, q_after,
             )  # fmt: skip
+            if DMS_Q_UPDATE.subscribed:  # the one place a Q update leaves the loop for the telemetry
+                DMS_Q_UPDATE.publish(now, q_update_message(decision))
+            if self.on_decision is not None:
+                self.on_decision(decision)

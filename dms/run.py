@@ -32,8 +32,11 @@ def run_on_robot(
     save_every_s: float = 60.0,
     rng: random.Random | None = None,
     on_tick: Callable[[Tick], None] | None = None,
+    on_start: Callable[[DmsLoop], None] | None = None,
 ) -> DmsLoop:
-    """Run until ``duration_s`` of clock time passed (None: until interrupted); returns the loop."""
+    """Run until ``duration_s`` of clock time passed (None: until interrupted); returns the loop.
+
+    ``on_start`` sees the loop before its first tick (where a recording captures its settings)."""
     params = params if params is not None else DmsParams()
     if duration_s is not None and duration_s < 0:
         raise ValueError(f"duration must be >= 0 s, got {duration_s}")
@@ -43,6 +46,8 @@ def run_on_robot(
     if store is not None:
         store.load(book)
     loop = DmsLoop(robot, source, params, policies=book, user_id=user_id, rng=rng)
+    if on_start is not None:
+        on_start(loop)
     clock = robot.clock
     next_save = clock.now() + save_every_s
     # A source that works between ticks (the camera detector's ``run_until``) processes frames at

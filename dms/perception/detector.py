@@ -19,6 +19,7 @@ from dms.perception.body import BodyDetector
 from dms.perception.face import Box, FaceDetector
 from dms.perception.fusion import FusionWindow
 from dms.perception.params import PerceptionParams
+from dms.telemetry.topics import DETECTIONS
 from dms.user_position import Detection, PositionTracker, UserPosition
 from mini_hw.clock import Clock
 from mini_hw.device import DeviceHealth
@@ -245,7 +246,13 @@ class UserDetector:
             self.stats.face_frames += bool(faces)
             self.last_body = body
             self.last_faces = faces
-            return self.fusion.push(body, bool(faces))
+            fused = self.fusion.push(body, bool(faces))
+        if DETECTIONS.subscribed:
+            height, width = frame.color.shape[:2]
+            message = {"faces": [[int(v) for v in box] for box in faces], "body": bool(body),
+                       "detection": fused.value, "width": width, "height": height}  # fmt: skip
+            DETECTIONS.publish(frame.timestamp, message)
+        return fused
 
     def _miss(self, exc: Exception) -> Detection:
         with self._lock:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from mini_hw import telemetry
 from mini_hw.device import Device
 from mini_hw.devices.checks import check_optional_timeout, is_integer, is_number
 from mini_hw.errors import FrameError
@@ -94,7 +95,12 @@ class Camera(Device):
         """
         timeout = check_optional_timeout(self.name, "timeout", timeout)
         self._require_open()
-        return validate_frame(self._read(timeout), self.info, self.name)
+        frame = validate_frame(self._read(timeout), self.info, self.name)
+        if telemetry.CAMERA_COLOR.subscribed:
+            telemetry.CAMERA_COLOR.publish(frame.timestamp, frame)
+        if telemetry.CAMERA_DEPTH.subscribed:
+            telemetry.CAMERA_DEPTH.publish(frame.timestamp, frame)
+        return frame
 
     @abc.abstractmethod
     def _read(self, timeout: float | None) -> RGBDFrame: ...

@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any, Literal
 
+from mini_hw import telemetry
 from mini_hw.clock import Clock
 from mini_hw.device import Device
 from mini_hw.devices.checks import check_bool, check_int, type_error
@@ -127,6 +128,8 @@ class Eyes(Device):
         for side in sides:
             self._show(side, expr)
             self._expressions[side] = expr
+            if telemetry.EYES.subscribed:
+                telemetry.EYES.publish(self.clock.now(), {"eye": side, "expression": expr.value})
 
     def draw(self, eye: EyeSide, shapes: Sequence[Shape]) -> None:
         """Draw ``shapes`` in order on one eye (start with :class:`Clear` for a fresh picture)."""
@@ -137,6 +140,8 @@ class Eyes(Device):
         self._require_open()
         self._draw(side, checked)
         self._expressions[side] = None
+        if telemetry.EYES.subscribed:
+            telemetry.EYES.publish(self.clock.now(), {"eye": side, "expression": "drawing", "shapes": len(shapes)})
 
     def _sides(self, eye: EyeSide | None, *, allow_both: bool = True) -> tuple[EyeSide, ...]:
         """The sides ``eye`` names (both for None, when ``allow_both``); drivers use it too."""

@@ -7,6 +7,7 @@ import threading
 from dataclasses import dataclass, replace
 from typing import Any, Literal
 
+from mini_hw import telemetry
 from mini_hw.clock import Clock
 from mini_hw.device import Device
 from mini_hw.devices.checks import check_choice, check_int, check_number, is_integer, type_error
@@ -75,6 +76,10 @@ class LedState:
 MAX_HEART_BPM = 240.0
 
 
+def _rgb(color: RGB) -> dict[str, int]:
+    return {"r": color.r, "g": color.g, "b": color.b}
+
+
 class Leds(Device):
     """The body LEDs. Arguments are validated before anything reaches the hardware.
 
@@ -106,6 +111,7 @@ class Leds(Device):
             beat = self._state.heart_bpm if bpm is None else bpm
             self._set_heart(color, beat)
             self._state = replace(self._state, heart=color, heart_bpm=beat)
+            self._publish_state()
 
     def set_cheek(self, side: CheekSide, color: RGB) -> None:
         """One cheek's colour."""
@@ -118,6 +124,7 @@ class Leds(Device):
                 self._state = replace(self._state, left_cheek=color)
             else:
                 self._state = replace(self._state, right_cheek=color)
+            self._publish_state()
 
     def set_cheeks(self, color: RGB) -> None:
         """Both cheeks the same colour."""
@@ -136,6 +143,7 @@ class Leds(Device):
             shade = self._state.mouth_color if color is None else color
             self._set_mouth(level, shade)
             self._state = replace(self._state, mouth_level=level, mouth_color=shade)
+            self._publish_state()
 
     def set_brightness(self, brightness: float) -> None:
         """Global brightness in [0, 1]."""
@@ -144,6 +152,7 @@ class Leds(Device):
             self._require_open()
             self._set_brightness(brightness)
             self._state = replace(self._state, brightness=brightness)
+            self._publish_state()
 
     def all_off(self) -> None:
         """Turn every LED off (keeps the brightness setting)."""
@@ -151,6 +160,15 @@ class Leds(Device):
             self.set_heart(OFF, 0.0)
             self.set_cheeks(OFF)
             self.set_mouth(0)
+
+    def _publish_state(self) -> None:
+        if telemetry.LEDS.subscribed:
+            s = self._state
+            telemetry.LEDS.publish(self.clock.now(), {
+                "heart": _rgb(s.heart), "heart_bpm": s.heart_bpm, "left_cheek": _rgb(s.left_cheek),
+                "right_cheek": _rgb(s.right_cheek), "mouth_level": s.mouth_level, "mouth_color": _rgb(s.mouth_color),
+                "brightness": s.brightness,
+            })  # fmt: skip
 
     @abc.abstractmethod
     def _set_heart(self, color: RGB, bpm: float) -> None: ...

@@ -13,6 +13,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Annotated, Any, ClassVar
 
+from mini_hw import telemetry
 from mini_hw.clock import Clock, deadline
 from mini_hw.device import Device
 from mini_hw.devices.checks import check_bool, check_number, check_optional_timeout, is_number, type_error
@@ -166,11 +167,18 @@ class Servos(Device):
             # Present positions matter only for timed moves; skipping the read saves a round trip.
             plan = plan_move(self.name, self.joints, self.positions(), targets, None, duration_s)
         self._move(plan)
+        if telemetry.SERVOS.subscribed:
+            goals = {j: c.target_deg for j, c in plan.items()}
+            speeds = {j: c.speed_dps for j, c in plan.items()}
+            telemetry.SERVOS.publish(self.clock.now(), {"goal_deg": goals, "speed_dps": speeds})
 
     def positions(self) -> dict[str, float]:
         """Present position of every joint, degrees."""
         self._require_open()
-        return self._positions()
+        positions = self._positions()
+        if telemetry.SERVOS.subscribed:
+            telemetry.SERVOS.publish(self.clock.now(), {"position_deg": dict(positions)})
+        return positions
 
     def set_torque(self, enabled: bool, joints: Iterable[str] | None = None) -> None:
         """Turn holding torque on or off for the given joints (all by default)."""
@@ -185,6 +193,8 @@ class Servos(Device):
                 raise InvalidCommandError(self.name, "set_torque() got an empty list of joints")
         self._require_open()
         self._set_torque(on, names)
+        if telemetry.SERVOS.subscribed:
+            telemetry.SERVOS.publish(self.clock.now(), {"torque": dict.fromkeys(names, on)})
 
     def is_moving(self, joint: str | None = None) -> bool:
         """Whether ``joint`` (or any joint, when None) is still travelling to its target."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 import abc
 from dataclasses import dataclass
 
+from mini_hw import telemetry
 from mini_hw.device import Device
 from mini_hw.devices.checks import check_choice, check_text, type_error
 from mini_hw.devices.leds import Leds
@@ -69,12 +70,16 @@ class Speaker(Device):
         if language is not None:
             language = check_choice(self.name, "language", language, info.languages)
         self._say(text, language)
+        if telemetry.SPEAKER.subscribed:
+            telemetry.SPEAKER.publish(self.clock.now(), {"say": text, "language": language or ""})
 
     def play(self, sound: str) -> None:
         """Play the sound called ``sound`` (one of ``info.sounds``)."""
         self._require_open()
         sound = check_choice(self.name, "sound", sound, self.info.sounds)
         self._play(sound)
+        if telemetry.SPEAKER.subscribed:
+            telemetry.SPEAKER.publish(self.clock.now(), {"play": sound})
 
     @property
     def is_busy(self) -> bool:
@@ -86,6 +91,8 @@ class Speaker(Device):
         """Stop speaking or playing now; does nothing when idle."""
         self._require_open()
         self._stop()
+        if telemetry.SPEAKER.subscribed:
+            telemetry.SPEAKER.publish(self.clock.now(), {"stop": True})
 
     @abc.abstractmethod
     def _say(self, text: str, language: str | None) -> None: ...

@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import abc
 import enum
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from mini_hw import telemetry
 from mini_hw.clock import Clock
 from mini_hw.device import Device
 from mini_hw.devices.checks import check_bool, check_int, check_text, check_text_sequence, type_error
@@ -142,6 +143,9 @@ class Tablet(Device):
         self._show(checked, content_id)  # if the driver refuses the content, nothing changes
         self._content_id = content_id
         self._current = checked
+        if telemetry.TABLET_SCREEN.subscribed:
+            message = {"content_id": content_id, "kind": type(checked).__name__, **asdict(checked)}
+            telemetry.TABLET_SCREEN.publish(self.clock.now(), message)
         return content_id
 
     def check_content(self, content: TabletContent) -> TabletContent:
@@ -217,11 +221,18 @@ class Tablet(Device):
         self._require_open()
         self._clear()
         self._current = None
+        if telemetry.TABLET_SCREEN.subscribed:
+            telemetry.TABLET_SCREEN.publish(self.clock.now(), {"content_id": self._content_id, "kind": "clear"})
 
     def poll_events(self) -> list[TabletEvent]:
         """Choices and touches since the last poll, oldest first. Never blocks."""
         self._require_open()
-        return self._poll_events()
+        events = self._poll_events()
+        if events and telemetry.TABLET_EVENT.subscribed:
+            now = self.clock.now()
+            for e in events:
+                telemetry.TABLET_EVENT.publish(now, {**asdict(e), "kind": e.kind.value})
+        return events
 
     @abc.abstractmethod
     def _show(self, content: TabletContent, content_id: int) -> None: ...

@@ -6,6 +6,7 @@ import abc
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
+from mini_hw import telemetry
 from mini_hw.device import Device
 
 DEFAULT_PADS: tuple[str, ...] = ("head", "belly", "left_arm", "right_arm")
@@ -56,7 +57,12 @@ class TouchSensors(Device):
     def poll_events(self) -> list[TouchEvent]:
         """Touch and release events since the last poll, oldest first. Never blocks."""
         self._require_open()
-        return self._poll_events()
+        events = self._poll_events()
+        if events and telemetry.TOUCH.subscribed:
+            now = self.clock.now()
+            for e in events:
+                telemetry.TOUCH.publish(now, {"pad": e.pad, "touched": e.touched, "timestamp": e.timestamp})
+        return events
 
     @abc.abstractmethod
     def _state(self) -> dict[str, bool]: ...

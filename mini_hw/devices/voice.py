@@ -6,6 +6,7 @@ import abc
 import enum
 from dataclasses import dataclass
 
+from mini_hw import telemetry
 from mini_hw.device import Device
 
 
@@ -36,7 +37,12 @@ class VoiceActivity(Device):
     def poll_events(self) -> list[VoiceEvent]:
         """Speech start and end events since the last poll, oldest first. Never blocks."""
         self._require_open()
-        return self._poll_events()
+        events = self._poll_events()
+        if events and telemetry.VOICE.subscribed:
+            now = self.clock.now()
+            for e in events:
+                telemetry.VOICE.publish(now, {"kind": e.kind.value, "timestamp": e.timestamp})
+        return events
 
     @abc.abstractmethod
     def _is_speech(self) -> bool: ...

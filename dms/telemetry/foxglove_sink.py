@@ -1,0 +1,202 @@
+"""The bus of :mod:`mini_hw.telemetry` to Foxglove: a live WebSocket view and MCAP recordings.
+
+One :class:`FoxgloveSink` subscribes to every topic and logs each message on a Foxglove channel of
+the same name in its own :class:`foxglove.Context`; the Foxglove SDK's WebSocket server
+(:meth:`FoxgloveSink.serve`) and MCAP writer (:meth:`FoxgloveSink.record`) are sinks of that
+context, so the live view and the file carry exactly the same channels and messages.
+
+- JSON topics become JSON channels (``/dms/state``...);
+- ``/camera/color`` and ``/camera/depth`` become ``foxglove.RawImage`` (``bgr8`` and ``16UC1``
+  millimetres), at most ``camera_rate_hz`` frames per second of clock time (0: none), converted
+  only for the frames kept and only while a sink listens;
+- ``/perception/detections`` becomes ``foxglove.ImageAnnotations`` (face boxes, the fused
+  detection as a label), drawn over the colour image in Foxglove's Image panel.
+
+Log times are the injected clock's time in nanoseconds (simulated seconds from 0 in ``mini sim``).
+The SDK is optional: install the ``telemetry`` extra (``pip install 'mini-hw[telemetry]'``).
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import json
+from pathlib import Path
+from typing import Any
+
+from dms.telemetry.topics import declare_all
+from mini_hw import telemetry
+
+EXTRA_HINT = "install the telemetry extra: pip install 'mini-hw[telemetry]'"
+METADATA_NAME = "mini"
+"""Name of the MCAP metadata record holding the run's settings (what ``mini replay`` needs)."""
+
+
+def require_foxglove() -> Any:
+    """The ``foxglove`` module, or a ValueError naming the extra to install."""
+    try:
+        import foxglove
+    except ImportError as exc:
+        raise ValueError(f"live view and recording need the Foxglove SDK ({exc}); {EXTRA_HINT}") from None
+    return foxglove
+
+
+def parse_endpoint(text: str, default_host: str = "127.0.0.1") -> tuple[str, int]:
+    """``[HOST:]PORT`` to (host, port); the host must be a loopback address (the Foxglove protocol
+    has no authentication: reach a robot's view through ``ssh -L`` instead)."""
+    host, sep, port_text = text.rpartition(":")
+    host = host if sep else default_host
+    try:
+        port = int(port_text)
+    except ValueError:
+        raise ValueError(f"--live: not [HOST:]PORT: {text!r}") from None
+    if not 0 <= port <= 65535:
+        raise ValueError(f"--live: port {port} is outside 0-65535")
+    if host != "localhost":
+        try:
+            loopback = ipaddress.ip_address(host.strip("[]")).is_loopback
+        except ValueError:
+            raise ValueError(f"--live: not an IP address: {host!r}") from None
+        if not loopback:
+            raise ValueError(
+                f"--live: {host} is not a loopback address; the live view has no authentication, "
+                "so it only listens on this machine (use ssh -L PORT:127.0.0.1:PORT to watch from another)"
+            )
+    return host, port
+
+
+class FoxgloveSink:
+    """Every telemetry topic logged into one Foxglove context (see the module's docstring)."""
+
+    def __init__(self, *, camera_rate_hz: float = 1.0) -> None:
+        if not camera_rate_hz >= 0:
+            raise ValueError(f"camera rate must be >= 0 frames/s, got {camera_rate_hz}")
+        foxglove = require_foxglove()
+        from foxglove.channels import ImageAnnotationsChannel, RawImageChannel
+
+        self._fg = foxglove
+        self.context = foxglove.Context()
+        self.camera_period_s = 1.0 / camera_rate_hz if camera_rate_hz > 0 else None
+        self._last_frame_t: dict[str, float] = {}
+        self._channels: dict[str, Any] = {}
+        self.messages = 0
+        for t in declare_all():
+            if t.kind == "image":
+                self._channels[t.name] = RawImageChannel(t.name, context=self.context)
+            elif t.kind == "annotations":
+                self._channels[t.name] = ImageAnnotationsChannel(t.name, context=self.context)
+            else:
+                self._channels[t.name] = foxglove.Channel(t.name, message_encoding="json", context=self.context)
+        self._writers: list[Any] = []
+        self._server: Any = None
+        self._subscription = telemetry.subscribe(self._on_message, list(self._channels))
+
+    # -- sinks ---------------------------------------------------------------------------------
+    def record(self, path: str | Path, metadata: dict[str, Any] | None = None) -> None:
+        """Start writing every channel into the MCAP file ``path`` (replaced if it exists);
+        ``metadata`` (JSON-able values) goes into the file's ``mini`` metadata record."""
+        try:
+            writer = self._fg.open_mcap(str(path), allow_overwrite=True, context=self.context)
+        except Exception as exc:  # the SDK raises its own error types for I/O failures
+            raise ValueError(f"--record {path}: cannot write: {exc}") from None
+        if metadata:
+            writer.write_metadata(METADATA_NAME, {k: json.dumps(v) for k, v in metadata.items()})
+        self._writers.append(writer)
+
+    def serve(self, host: str = "127.0.0.1", port: int = 8765) -> int:
+        """Start Foxglove's WebSocket server on ``host:port`` (0: any free port); returns the port."""
+        try:
+            self._server = self._fg.start_server(name="mini", host=host, port=port, context=self.context)
+        except Exception as exc:
+            raise ValueError(f"--live {host}:{port}: cannot listen: {exc}") from None
+        return int(self._server.port)
+
+    def close(self) -> None:
+        """Stop listening to the bus, finish every MCAP file and stop the server."""
+        self._subscription.close()
+        writers, self._writers = self._writers, []
+        for writer in writers:
+            writer.close()
+        if self._server is not None:
+            self._server.stop()
+            self._server = None
+
+    def __enter__(self) -> FoxgloveSink:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- conversion ----------------------------------------------------------------------------
+    def _on_message(self, topic: telemetry.Topic, t: float, message: Any) -> None:
+        channel = self._channels[topic.name]
+        log_time = max(0, int(round(t * 1e9)))
+        if topic.kind == "json":
+            channel.log(message, log_time=log_time)
+        elif topic.kind == "image":
+            if not self._keep_frame(topic.name, t) or not channel.has_sinks():
+                return
+            channel.log(self._raw_image(topic.name, t, message), log_time=log_time)
+        else:
+            if not channel.has_sinks():
+                return
+            channel.log(self._annotations(t, message), log_time=log_time)
+        self.messages += 1
+
+    def _keep_frame(self, name: str, t: float) -> bool:
+        if self.camera_period_s is None:
+            return False
+        last = self._last_frame_t.get(name)
+        if last is not None and t - last < self.camera_period_s - 1e-9:
+            return False
+        self._last_frame_t[name] = t
+        return True
+
+    def _raw_image(self, name: str, t: float, frame: Any) -> Any:
+        from foxglove.messages import RawImage, Timestamp
+
+        image = frame.color if name == "/camera/color" else frame.depth
+        height, width = image.shape[:2]
+        encoding = "bgr8" if image.ndim == 3 else "16UC1"
+        return RawImage(
+            timestamp=Timestamp.from_epoch_secs(max(t, 0.0)),
+            frame_id="camera",
+            width=width,
+            height=height,
+            encoding=encoding,
+            step=width * image.itemsize * (image.shape[2] if image.ndim == 3 else 1),
+            data=image.tobytes(),
+        )
+
+    def _annotations(self, t: float, message: dict[str, Any]) -> Any:
+        from foxglove.messages import (
+            Color,
+            ImageAnnotations,
+            Point2,
+            PointsAnnotation,
+            PointsAnnotationType,
+            TextAnnotation,
+            Timestamp,
+        )
+
+        stamp = Timestamp.from_epoch_secs(max(t, 0.0))
+        green = Color(r=0.1, g=0.9, b=0.2, a=1.0)
+        boxes = [
+            PointsAnnotation(
+                timestamp=stamp,
+                type=PointsAnnotationType.LineLoop,
+                points=[Point2(x=x, y=y), Point2(x=x + w, y=y), Point2(x=x + w, y=y + h), Point2(x=x, y=y + h)],
+                outline_color=green,
+                thickness=3.0,
+            )
+            for x, y, w, h in message.get("faces", [])
+        ]
+        label = f"{message.get('detection', '?')} (body {'yes' if message.get('body') else 'no'})"
+        text = TextAnnotation(
+            timestamp=stamp,
+            position=Point2(x=10.0, y=30.0),
+            text=label,
+            font_size=24.0,
+            text_color=Color(r=1.0, g=1.0, b=1.0, a=1.0),
+            background_color=Color(r=0.0, g=0.0, b=0.0, a=0.6),
+        )
+        return ImageAnnotations(points=boxes, texts=[text])

@@ -1,0 +1,120 @@
+"""``--watch``: the running DMS in the terminal, drawn with ``rich`` from the ``/dms/state`` topic.
+
+It shows each drive as a bar with its activation level marked, the motivations, the dominant
+motivation, the user's position, the running action, a sparkline of the wellbeing and each
+device's health (read at most every ``health_every_s`` of clock time). While every drive is below
+its activation level it says so, and when the first one will pass it, so the first satiated
+minute of a run is not silent.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import Any
+
+from dms.params import DmsParams
+from mini_hw import telemetry
+
+SPARK = "▁▂▃▄▅▆▇█"
+
+
+def sparkline(values: list[float], low: float = 0.0, high: float = 100.0) -> str:
+    """One character per value, from ``low`` (▁) to ``high`` (█)."""
+    span = max(high - low, 1e-9)
+    out = []
+    for v in values:
+        level = int((min(max(v, low), high) - low) / span * (len(SPARK) - 1) + 0.5)
+        out.append(SPARK[level])
+    return "".join(out)
+
+
+def bar(value: float, maximum: float, level: float, width: int = 30) -> str:
+    """``value`` out of ``maximum`` as a bar of ``width`` cells, ``|`` at the activation level."""
+    filled = int(round(width * min(max(value, 0.0), maximum) / maximum))
+    mark = min(width - 1, int(round(width * level / maximum)))
+    cells = ["█" if i < filled else "·" for i in range(width)]
+    cells[mark] = "|" if mark >= filled else "╫"
+    return "".join(cells)
+
+
+def satiated_note(params: DmsParams, drives: dict[str, float]) -> str:
+    """Why nothing happens while no motivation is active, and when the first drive activates."""
+    soonest: tuple[float, str] | None = None
+    for d in params.drives:
+        value = drives.get(d.name, 0.0)
+        rate = d.rise_points / d.rise_period_s
+        if rate <= 0:
+            continue
+        wait = max(0.0, (d.activation_level - value) / rate)
+        if soonest is None or wait < soonest[0]:
+            soonest = (wait, d.name)
+    text = "Every drive is below its activation level (satiated): the robot rests until a need grows."
+    if soonest is not None:
+        text += f" {soonest[1].capitalize()} reaches its level in about {soonest[0]:.0f} s (if nothing lowers it)."
+    return text
+
+
+class WatchView:
+    """A ``rich.live.Live`` display fed by ``/dms/state``; :meth:`close` restores the terminal."""
+
+    def __init__(
+        self, params: DmsParams, *, robot: Any = None, console: Any = None, health_every_s: float = 5.0
+    ) -> None:
+        try:
+            from rich.live import Live
+        except ImportError as exc:
+            raise ValueError(f"--watch needs rich ({exc}); install the telemetry extra: "
+                             "pip install 'mini-hw[telemetry]'") from None  # fmt: skip
+        self.params = params
+        self.robot = robot
+        self.health_every_s = health_every_s
+        self.wellbeing: deque[float] = deque(maxlen=60)
+        self.health: dict[str, str] = {}
+        self._health_t: float | None = None
+        self.last: dict[str, Any] | None = None
+        self._live = Live(self.render(), console=console, refresh_per_second=4, transient=False)
+        self._live.start()
+        self._subscription = telemetry.subscribe(self._on_state, ["/dms/state"])
+
+    def _on_state(self, topic: telemetry.Topic, t: float, message: dict[str, Any]) -> None:
+        self.last = message
+        self.wellbeing.append(float(message["wellbeing_pct"]))
+        if self.robot is not None and (self._health_t is None or t - self._health_t >= self.health_every_s):
+            self._health_t = t
+            self.health = {k: ("ok" if h.ok else f"unhealthy: {h.detail}") for k, h in self.robot.health().items()}
+        self._live.update(self.render())
+
+    def render(self) -> Any:
+        """The current picture (a rich renderable)."""
+        from rich.console import Group
+        from rich.table import Table
+        from rich.text import Text
+
+        state = self.last
+        if state is None:
+            return Text("waiting for the first tick...")
+        drives = Table(title=f"t = {state['t_s']:.0f} s   phase {state['phase']}   user id {state['user_id']}",
+                       show_edge=False)  # fmt: skip
+        for column in ("drive", "level", "value", "motivation"):
+            drives.add_column(column)
+        motivations = list(state["motivations"].items())
+        for i, d in enumerate(self.params.drives):
+            value = float(state["drives"].get(d.name, 0.0))
+            name, m = motivations[i] if i < len(motivations) else (d.motivation, 0.0)
+            drives.add_row(d.name, bar(value, d.maximum, d.activation_level), f"{value:5.1f}",
+                           f"{name} {m:.1f}" if m > 0 else f"{name} -")  # fmt: skip
+        lines = [
+            drives,
+            Text(f"dominant: {state['dominant'] or 'none'}   user: {state['user']}   "
+                 f"action: {state['action'] or 'none'}"),  # fmt: skip
+            Text(f"wellbeing {state['wellbeing_pct']:5.1f} %  {sparkline(list(self.wellbeing))}"),
+        ]
+        if state["dominant"] is None and state["action"] is None:
+            lines.append(Text(satiated_note(self.params, state["drives"]), style="italic"))
+        if self.health:
+            lines.append(Text("devices: " + ", ".join(f"{k} {v}" for k, v in self.health.items())))
+        return Group(*lines)
+
+    def close(self) -> None:
+        self._subscription.close()
+        self._live.stop()
