@@ -32,7 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser, *, pace: bool = False, watch:
                        help="camera frames per second of clock time sent to Foxglove (default 1, 0: none)")  # fmt: skip
     if pace:
         group.add_argument("--pace", type=float, metavar="X",
-                           help="run X times real time (1: real time, as the robot would; default: as fast as possible)")  # fmt: skip
+                           help="X times real time (1: as the robot would; default: as fast as possible)")  # fmt: skip
     if watch:
         group.add_argument("--watch", action="store_true", help="show drives, action and wellbeing in the terminal")
 
@@ -58,6 +58,7 @@ def run_metadata(loop: DmsLoop, dms_table: Mapping[str, Any], **extra: Any) -> d
         "learning": learning_snapshot(loop),
         "rng_state": [state[0], list(state[1]), state[2]],
         "tick_s": loop.params.tick_s,
+        "t0_s": loop.clock.now(),
         **extra,
     }
 

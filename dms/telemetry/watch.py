@@ -103,7 +103,7 @@ class WatchView:
             name, m = motivations[i] if i < len(motivations) else (d.motivation, 0.0)
             drives.add_row(d.name, bar(value, d.maximum, d.activation_level), f"{value:5.1f}",
                            f"{name} {m:.1f}" if m > 0 else f"{name} -")  # fmt: skip
-        lines = [
+        lines: list[Any] = [
             drives,
             Text(f"dominant: {state['dominant'] or 'none'}   user: {state['user']}   "
                  f"action: {state['action'] or 'none'}"),  # fmt: skip

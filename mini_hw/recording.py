@@ -1,0 +1,76 @@
+"""Reading telemetry recordings (MCAP files written by ``--record``) back: the JSON messages of
+chosen topics with their log times, and the file's metadata records.
+
+The ``mcap`` library does the parsing; this module only turns its failures into one clear line
+(:class:`RecordingError`), so a truncated, foreign or missing file never shows a traceback.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+EXTRA_HINT = "install the telemetry extra: pip install 'mini-hw[telemetry]'"
+
+
+class RecordingError(ValueError):
+    """A recording that cannot be read, with the file's name and what is wrong."""
+
+    def __init__(self, path: str | Path, message: str) -> None:
+        super().__init__(f"{path}: {message}")
+        self.path = str(path)
+
+
+def read_json_topics(path: str | Path, topics: Iterable[str]) -> dict[str, list[tuple[float, dict[str, Any]]]]:
+    """For each of ``topics``: its messages as ``(log time in clock seconds, decoded JSON)``, in
+    log-time order (an absent topic gives an empty list)."""
+    reader_mod = _mcap_reader()
+    wanted = list(topics)
+    out: dict[str, list[tuple[float, dict[str, Any]]]] = {t: [] for t in wanted}
+    try:
+        with Path(path).open("rb") as f:
+            reader = reader_mod.make_reader(f)
+            for _schema, channel, message in reader.iter_messages(topics=wanted, log_time_order=True):
+                try:
+                    data = json.loads(message.data)
+                except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+                    raise RecordingError(path, f"message on {channel.topic} is not JSON ({exc})") from None
+                if not isinstance(data, dict):
+                    raise RecordingError(path, f"message on {channel.topic} is not a JSON object")
+                out[channel.topic].append((message.log_time / 1e9, data))
+    except RecordingError:
+        raise
+    except FileNotFoundError:
+        raise RecordingError(path, "no such file") from None
+    except OSError as exc:
+        raise RecordingError(path, f"cannot read: {exc.strerror or exc}") from None
+    except Exception as exc:  # the mcap library raises many kinds for a damaged or foreign file
+        raise RecordingError(path, f"not a readable MCAP recording ({type(exc).__name__}: {exc})") from None
+    return out
+
+
+def read_metadata(path: str | Path, name: str) -> dict[str, Any]:
+    """The metadata record ``name`` with each value JSON-decoded ({} when the file has none)."""
+    reader_mod = _mcap_reader()
+    try:
+        with Path(path).open("rb") as f:
+            for record in reader_mod.make_reader(f).iter_metadata():
+                if record.name == name:
+                    return {k: json.loads(v) for k, v in record.metadata.items()}
+    except FileNotFoundError:
+        raise RecordingError(path, "no such file") from None
+    except OSError as exc:
+        raise RecordingError(path, f"cannot read: {exc.strerror or exc}") from None
+    except Exception as exc:
+        raise RecordingError(path, f"not a readable MCAP recording ({type(exc).__name__}: {exc})") from None
+    return {}
+
+
+def _mcap_reader() -> Any:
+    try:
+        import mcap.reader
+    except ImportError as exc:
+        raise ValueError(f"reading recordings needs the mcap library ({exc}); {EXTRA_HINT}") from None
+    return mcap.reader
