@@ -61,7 +61,7 @@ def parse_endpoint(text: str, default_host: str = "127.0.0.1") -> tuple[str, int
                 f"--live: {host} is not a loopback address; the live view has no authentication, "
                 "so it only listens on this machine (use ssh -L PORT:127.0.0.1:PORT to watch from another)"
             )
-    return host, port
+    return host.strip("[]"), port
 
 
 class FoxgloveSink:
