@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from dms.telemetry.session import add_arguments as add_telemetry_arguments
 from mini_hw.cli.argtypes import finite_float
 
 EXIT_USAGE = 2
@@ -39,6 +40,7 @@ def register(sub: Any) -> None:
         "--save-every", type=finite_float, default=60.0, metavar="S", help="save the learning every S s"
     )
     run.add_argument("--verbose", action="store_true", help="print every decision")
+    add_telemetry_arguments(run)
     run.set_defaults(func=run_dms_cmd)
 
     policy = sub.add_parser("policy", help="show what the robot learned")
@@ -68,6 +70,13 @@ def _params(config: str | None) -> Any:
     from mini_hw.config import load_config
 
     return load_config(config).section("dms", DmsParams)
+
+
+def _dms_table(config: str | None) -> dict[str, Any]:
+    """The raw ``[dms]`` table of the config (what a recording stores to be replayed)."""
+    from mini_hw.config import load_config
+
+    return dict(load_config(config).sections.get("dms", {}))
 
 
 def _perception_params(config: str | None, kind: str) -> Any:
@@ -114,6 +123,7 @@ def run_policy_show(args: argparse.Namespace) -> int:
 
 
 def run_dms_cmd(args: argparse.Namespace) -> int:
+    import contextlib
     import random
 
     from dms.run import run_on_robot
@@ -136,8 +146,14 @@ def run_dms_cmd(args: argparse.Namespace) -> int:
     try:
         source = make_position_source("camera", robot, robot.clock,
                                       perception_params=_perception_params(args.config, "camera"))  # fmt: skip
-        with PolicyStore(args.db) as store:
+        with PolicyStore(args.db) as store, contextlib.ExitStack() as sessions:
             rng = random.Random(args.seed)
+
+            def start(loop: Any) -> None:
+                from dms.telemetry.session import open_session
+
+                sessions.enter_context(open_session(args, loop, _dms_table(args.config), robot=robot, kind="robot",
+                                                    seed=args.seed, perception="camera"))  # fmt: skip
 
             last: list[str | None] = [None]
 
@@ -149,7 +165,7 @@ def run_dms_cmd(args: argparse.Namespace) -> int:
                           f"{tick.action or 'none'}", flush=True)  # fmt: skip
 
             loop = run_on_robot(robot, source, params, store=store, user_id=args.user, duration_s=args.duration,
-                                save_every_s=args.save_every, rng=rng, on_tick=show)  # fmt: skip
+                                save_every_s=args.save_every, rng=rng, on_tick=show, on_start=start)  # fmt: skip
             learning = loop.learning
             print(f"user {learning.user_id}: phase {learning.schedule.phase.name}, {learning.decisions} decisions; "
                   f"saved to {args.db}")  # fmt: skip

@@ -15,7 +15,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from dms.cli import _fail, _perception_params, _usage
+from dms.cli import _dms_table, _fail, _perception_params, _usage
+from dms.telemetry.session import add_arguments as add_telemetry_arguments
 
 
 def register(sub: Any) -> None:
@@ -29,6 +30,7 @@ def register(sub: Any) -> None:
     paper.add_argument("--out", metavar="DIR", default="sim-paper", help="output directory (default ./sim-paper)")
     paper.add_argument("--profile", metavar="NAME", help="simulated user profile (default: [sim] profile, 'student')")
     paper.add_argument("--user", metavar="ID", help="user id of the Q-table (default: the profile name)")
+    add_telemetry_arguments(paper, pace=True)
     paper.set_defaults(func=run_paper_cmd)
 
     users = sim_sub.add_parser("users", help="one run per user profile, each with its own Q-table")
@@ -81,6 +83,7 @@ def _run_one(args: argparse.Namespace, params: Any, sim: Any, out: Path, seed: i
         simulation = Simulation(params, sim, seed=seed, profile=profile, user_id=user_id, perception=args.perception,
                                 policies=book, trace=trace,
                                 perception_params=_perception_params(args.config, args.perception))  # fmt: skip
+        session = None
         try:
             schedule = simulation.loop.learning.schedule
             if schedule.finished:
@@ -88,10 +91,17 @@ def _run_one(args: argparse.Namespace, params: Any, sim: Any, out: Path, seed: i
                     f"user {simulation.user_id!r} in {args.db} has already run every phase "
                     "(use another --user, or a fresh --db)"
                 )
+            from dms.telemetry.session import open_session
+
+            session = open_session(args, simulation.loop, _dms_table(args.config), robot=simulation.robot,
+                                   kind="sim", seed=seed, profile=simulation.profile_name,
+                                   perception=args.perception)  # fmt: skip
             progress = _progress(args, label, schedule.total_s)
             result = simulation.run(progress=progress)
             progress.close()
         finally:
+            if session is not None:
+                session.close()
             simulation.close()
     write_outputs(result, out, perception=args.perception, plot=not args.no_plot)
     return result

@@ -192,7 +192,7 @@ def replay(
     ``params``: another model (default: the recorded ``[dms]`` table). ``book``: another stored
     learning for the recorded user (default: the learning the recording started from).
     """
-    from dms.sim import row_format, trace_header
+    from dms.simulation.sim import row_format, trace_header
 
     meta = recording.metadata
     source = recording.path
@@ -254,8 +254,8 @@ def replay(
 
 def _sim_result(meta: Mapping[str, Any], loop: DmsLoop, phases: list[str], wellbeing: dict[str, array[float]],
                 counts: dict[str, dict[str, int]], simulated_s: float) -> Any:  # fmt: skip
-    """The :class:`~dms.sim.SimResult` the report writer takes."""
-    from dms.sim import SimResult
+    """The :class:`~dms.simulation.sim.SimResult` the report writer takes."""
+    from dms.simulation.sim import SimResult
 
     schedule = loop.learning.schedule
     names = phases + [n for n in wellbeing if n not in phases]

@@ -29,7 +29,7 @@ def _fail(message: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from dms.report import write_outputs
+    from dms.simulation.report import write_outputs
     from dms.store import PolicyStore, StoreError
     from dms.telemetry.replay import dms_params, load_recording, replay
     from mini_hw.config import load_config

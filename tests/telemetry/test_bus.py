@@ -21,7 +21,7 @@ DEVICE_TOPICS = {
 
 
 def test_every_channel_of_the_issue_is_a_topic() -> None:
-    assert DEVICE_TOPICS <= {t.name for t in telemetry.topics()}
+    assert {t.name for t in telemetry.topics()} >= DEVICE_TOPICS
 
 
 def test_no_subscriber_means_not_subscribed() -> None:

@@ -13,7 +13,7 @@ from typing import Any
 import pytest
 from websockets.sync.client import ClientConnection, connect
 
-from dms.sim import Simulation
+from dms.simulation.sim import Simulation
 from dms.telemetry.foxglove_sink import parse_endpoint
 from dms.telemetry.session import open_session
 from tests.telemetry.test_bus import DEVICE_TOPICS
@@ -48,7 +48,7 @@ def test_client_sees_every_channel_and_the_state_moves(live_run: tuple[Simulatio
     with connect(f"ws://127.0.0.1:{session.port}", subprotocols=SUBPROTOCOLS, open_timeout=DEADLINE_S) as ws:
         advertised = _json_until(ws, "advertise")["channels"]
         topics = {c["topic"]: c for c in advertised}
-        assert DEVICE_TOPICS <= set(topics)
+        assert set(topics) >= DEVICE_TOPICS
         assert topics["/camera/color"]["schemaName"] == "foxglove.RawImage"
         assert topics["/perception/detections"]["schemaName"] == "foxglove.ImageAnnotations"
         state_id = topics["/dms/state"]["id"]
