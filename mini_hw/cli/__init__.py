@@ -26,7 +26,7 @@ from importlib import metadata
 
 from mini_hw.errors import ConfigError, HalError
 
-HAL_COMMAND_MODULES: tuple[str, ...] = ("mini_hw.cli.devices",)
+HAL_COMMAND_MODULES: tuple[str, ...] = ("mini_hw.cli.devices", "mini_hw.cli.device_commands")
 """The HAL's own subcommands; the other layers' come from the entry-point group below."""
 
 ENTRY_POINT_GROUP = "mini_hw.cli"

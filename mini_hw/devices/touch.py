@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import abc
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from mini_hw import telemetry
+from mini_hw.clock import deadline
 from mini_hw.device import Device
+from mini_hw.errors import InvalidCommandError
 
 DEFAULT_PADS: tuple[str, ...] = ("head", "belly", "left_arm", "right_arm")
 
@@ -38,11 +41,23 @@ class TouchEvent:
     timestamp: float
 
 
+TouchCallback = Callable[[TouchEvent], None]
+
+
 class TouchSensors(Device):
-    """A set of named touch pads."""
+    """A set of named touch pads.
+
+    Besides :meth:`poll_events`, gpiozero-style helpers: :meth:`wait_for_touch` blocks (on the
+    injected clock) until a pad is touched, and :attr:`when_touched` / :attr:`when_released` are
+    called with each event as it is polled (in the thread that polls, e.g. the decision loop).
+    """
 
     kind = "touch"
     Params: ClassVar[type[Any]] = TouchParams
+    when_touched: TouchCallback | None = None
+    """Called with every touch event :meth:`poll_events` returns."""
+    when_released: TouchCallback | None = None
+    """Called with every release event :meth:`poll_events` returns."""
 
     @property
     def pads(self) -> tuple[str, ...]:
@@ -62,7 +77,33 @@ class TouchSensors(Device):
             now = self.clock.now()
             for e in events:
                 telemetry.TOUCH.publish(now, {"pad": e.pad, "touched": e.touched, "timestamp": e.timestamp})
+        if events and (self.when_touched is not None or self.when_released is not None):
+            for e in events:
+                callback = self.when_touched if e.touched else self.when_released
+                if callback is not None:
+                    callback(e)
         return events
+
+    def wait_for_touch(self, timeout: float | None = None, pad: str | None = None,
+                       poll_s: float = 0.02) -> TouchEvent | None:  # fmt: skip
+        """Wait until a touch begins (on ``pad``, or on any pad); returns its event, or None when
+        ``timeout`` seconds passed first (``None``: wait forever). The events polled while waiting
+        are consumed, as by :meth:`poll_events`."""
+        self._require_open()
+        if pad is not None and pad not in self.pads:
+            raise InvalidCommandError(self.name, f"unknown pad {pad!r} (pads: {', '.join(self.pads)})")
+        if timeout is not None and not timeout >= 0:
+            raise InvalidCommandError(self.name, f"timeout must be >= 0 s or None, got {timeout}")
+        if not poll_s > 0:
+            raise InvalidCommandError(self.name, f"poll_s must be > 0, got {poll_s}")
+        until = deadline(self.clock, timeout)
+        while True:
+            for e in self.poll_events():
+                if e.touched and (pad is None or e.pad == pad):
+                    return e
+            if until is not None and self.clock.now() >= until:
+                return None
+            self.clock.sleep(poll_s)
 
     @abc.abstractmethod
     def _state(self) -> dict[str, bool]: ...

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import abc
 import enum
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from mini_hw import telemetry
+from mini_hw.clock import deadline
 from mini_hw.device import Device
+from mini_hw.errors import InvalidCommandError
 
 
 class VoiceEventKind(enum.StrEnum):
@@ -23,10 +26,20 @@ class VoiceEvent:
     timestamp: float
 
 
+VoiceCallback = Callable[[VoiceEvent], None]
+
+
 class VoiceActivity(Device):
-    """Tells whether someone is speaking near the robot (not what they say)."""
+    """Tells whether someone is speaking near the robot (not what they say).
+
+    gpiozero-style helpers: :meth:`wait_for_speech` blocks (on the injected clock) until speech
+    starts; :attr:`when_speech_started` / :attr:`when_speech_ended` are called with each event as
+    it is polled (in the thread that polls).
+    """
 
     kind = "voice"
+    when_speech_started: VoiceCallback | None = None
+    when_speech_ended: VoiceCallback | None = None
 
     @property
     def is_speech(self) -> bool:
@@ -42,7 +55,30 @@ class VoiceActivity(Device):
             now = self.clock.now()
             for e in events:
                 telemetry.VOICE.publish(now, {"kind": e.kind.value, "timestamp": e.timestamp})
+        if events and (self.when_speech_started is not None or self.when_speech_ended is not None):
+            for e in events:
+                started = e.kind is VoiceEventKind.SPEECH_STARTED
+                callback = self.when_speech_started if started else self.when_speech_ended
+                if callback is not None:
+                    callback(e)
         return events
+
+    def wait_for_speech(self, timeout: float | None = None, poll_s: float = 0.02) -> VoiceEvent | None:
+        """Wait until speech starts; returns its event, or None when ``timeout`` seconds passed
+        first (``None``: wait forever). Events polled while waiting are consumed."""
+        self._require_open()
+        if timeout is not None and not timeout >= 0:
+            raise InvalidCommandError(self.name, f"timeout must be >= 0 s or None, got {timeout}")
+        if not poll_s > 0:
+            raise InvalidCommandError(self.name, f"poll_s must be > 0, got {poll_s}")
+        until = deadline(self.clock, timeout)
+        while True:
+            for e in self.poll_events():
+                if e.kind is VoiceEventKind.SPEECH_STARTED:
+                    return e
+            if until is not None and self.clock.now() >= until:
+                return None
+            self.clock.sleep(poll_s)
 
     @abc.abstractmethod
     def _is_speech(self) -> bool: ...
