@@ -110,7 +110,7 @@ def run_policy_show(args: argparse.Namespace) -> int:
                 learning = store.load_user(book, user_id)
                 print(f"user {user_id}: phase {learning.schedule.phase.name} "
                       f"({learning.schedule.elapsed_s / 60:.1f} min in), {learning.decisions} decisions")  # fmt: skip
-                print(policy_table_text(learning.table.policy()))
+                print(policy_table_text(learning.table.learned_policy()))
                 if args.q:
                     for m, p, a, q, n in learning.table.items():
                         print(f"  Q({m}, {p}, {a}) = {q:.3f}  visits {n}")

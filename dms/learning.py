@@ -31,6 +31,9 @@ IDLE = "none"
 """The only action in those states: doing nothing (the trace's ``none``)."""
 
 
+NOT_LEARNED = "not learned"
+"""How a state whose actions were never tried is shown in policy tables."""
+
 def boltzmann_probabilities(q_values: Sequence[float], temperature: float) -> list[float]:
     """Selection probabilities of actions with values ``q_values`` at ``temperature`` (> 0)."""
     if not q_values:
@@ -147,6 +150,19 @@ class QTable:
         """``{motivation: {position: greedy action}}``."""
         return {m: {p: self.best_action(m, p) for p in POSITION_NAMES} for m in self.motivations}
 
+    def learned(self, motivation: str, position: str) -> bool:
+        """Whether any action was ever tried in this state (else its greedy action only reflects
+        the initial or innate values, not experience)."""
+        return any(e.visits > 0 for e in self._row(motivation, position).values())
+
+    def learned_policy(self) -> dict[str, dict[str, str]]:
+        """:meth:`policy` for people: a state never tried is :data:`NOT_LEARNED` instead of a
+        greedy action that looks like a learned choice (``summary.json`` keeps :meth:`policy`)."""
+        return {
+            m: {p: self.best_action(m, p) if self.learned(m, p) else NOT_LEARNED for p in POSITION_NAMES}
+            for m in self.motivations
+        }
+
     def update(
         self,
         state: tuple[str, str],
@@ -202,7 +218,8 @@ class Learner:
 
 
 def policy_table_text(policy: Mapping[str, Mapping[str, str]]) -> str:
-    """A fixed-width table: one row per motivation, one column per user position."""
+    """A fixed-width table: one row per motivation, one column per user position (a state never
+    tried reads ``not learned`` when given :meth:`QTable.learned_policy`)."""
     actions = [a for row in policy.values() for a in row.values()]
     width = max(len(a) for a in (*actions, *POSITION_NAMES)) + 2
     lines = ["motivation".ljust(12) + "".join(p.ljust(width) for p in POSITION_NAMES)]

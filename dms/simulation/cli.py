@@ -137,7 +137,7 @@ def run_paper_cmd(args: argparse.Namespace) -> int:
     from dms.learning import policy_table_text
     from dms.simulation.sim import matches_paper_policy
 
-    print(policy_table_text(result.policy))
+    print(policy_table_text(result.table.learned_policy()))
     print(f"exploration  wellbeing {ex_m:6.2f} % +- {ex_s:5.2f}   (paper 67.65 +- 17.35)")
     print(f"exploitation wellbeing {ix_m:6.2f} % +- {ix_s:5.2f}   (paper 90.35 +- 5.78)")
     print(f"policy matches Figure 8: {'yes' if matches_paper_policy(result.policy) else 'no'}")
@@ -171,10 +171,10 @@ def run_users_cmd(args: argparse.Namespace) -> int:
     lines = ["# One robot, several users: a policy per user", ""]
     for r in results:
         ix_m, ix_s = r.exploitation
-        lines += [f"## User `{r.user_id}` (profile `{r.profile}`)", "", policy_markdown(r.policy), "",
+        lines += [f"## User `{r.user_id}` (profile `{r.profile}`)", "", policy_markdown(r.table.learned_policy()), "",
                   f"Exploitation wellbeing {ix_m:.2f} % (std {ix_s:.2f}).", ""]  # fmt: skip
         print(f"user {r.user_id}:")
-        print(policy_table_text(r.policy))
+        print(policy_table_text(r.table.learned_policy()))
         print(f"exploitation wellbeing {ix_m:.2f} % +- {ix_s:.2f}\n")
     differ = len({json.dumps(r.policy, sort_keys=True) for r in results}) > 1
     lines.append(f"The learned policies {'differ' if differ else 'are the same'} between users.")

@@ -12,9 +12,11 @@ from pathlib import Path
 from typing import Any
 
 from dms.behaviours import action_label
-from dms.learning import QTable
+from dms.learning import NOT_LEARNED, QTable
 from dms.params import POSITION_NAMES
 from dms.simulation.sim import PAPER_POLICY, PAPER_WELLBEING, SimResult
+
+POLICY_PICTURE = "policy.png"
 
 
 def write_q_table(table: QTable, path: Path, user_id: str | None = None) -> None:
@@ -49,7 +51,7 @@ def policy_markdown(policy: dict[str, dict[str, str]], reference: dict[str, dict
         for p in POSITION_NAMES:
             a = row.get(p, "none")
             mark = " \\*" if reference is not None and reference.get(m, {}).get(p) not in (None, a) else ""
-            cells.append(action_label(a) + mark)
+            cells.append(("*not learned*" if a == NOT_LEARNED else action_label(a)) + mark)
         rows.append(f"| {m.capitalize()} | " + " | ".join(cells) + " |")
     return "\n".join(rows)
 
@@ -71,12 +73,13 @@ def report_markdown(result: SimResult, *, plot_name: str | None = "wellbeing.png
         "## Learned policy (Figure 8)",
         "",
         "The greedy action (highest Q value) in every state after the exploration sessions. "
-        "Cells marked \\* differ from the paper's Figure 8.",
+        "Cells marked \\* differ from the paper's Figure 8; *not learned*: no action was ever tried in that state.",
         "",
-        policy_markdown(policy, PAPER_POLICY),
+        policy_markdown(result.table.learned_policy(), PAPER_POLICY),
         "",
         f"Matches Figure 8: **{'yes' if match else 'no'}**.",
         "",
+        *([f"![The learned policy beside Figure 8]({POLICY_PICTURE})", ""] if plot_name else []),
         "## Wellbeing (section 7.2)",
         "",
         "| phase | mean (%) | std (%) | paper mean (%) | paper std (%) |",
@@ -98,7 +101,7 @@ def report_markdown(result: SimResult, *, plot_name: str | None = "wellbeing.png
         )
         lines.append(f"| {name} | {_fmt(m)} | {_fmt(s)} | {counts} |")
     if plot_name:
-        lines += ["", f"![Wellbeing over time]({plot_name})"]
+        lines += ["", f"![Wellbeing over time, the running action under it]({plot_name})"]
     lines += [
         "",
         "## Q values",
@@ -117,16 +120,28 @@ def report_markdown(result: SimResult, *, plot_name: str | None = "wellbeing.png
     return "\n".join(lines)
 
 
-def plot_wellbeing(result: SimResult, path: Path) -> None:
-    """Figure 9: wellbeing over time, (a) exploration sessions and (b) exploitation."""
+def plot_wellbeing(result: SimResult, path: Path, actions: dict[str, list[str]] | None = None) -> None:
+    """Figure 9: wellbeing over time, (a) exploration sessions and (b) exploitation; with
+    ``actions`` (per phase, one per tick) the running action as a colour strip under each."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from dms.simulation.figures import action_legend, draw_action_strip
+
     explore = [n for n in result.phases if result.exploring[n]]
     exploit = [n for n in result.phases if not result.exploring[n]]
-    fig, axes = plt.subplots(2, 1, figsize=(10, 6.5), constrained_layout=True)
+    if actions:
+        fig, grid = plt.subplots(4, 1, figsize=(10, 8), height_ratios=[5, 0.6, 5, 0.6], layout="constrained")
+        axes = [grid[0], grid[2]]
+        for strip, names in ((grid[1], explore), (grid[3], exploit)):
+            draw_action_strip(strip, [a for n in names for a in actions.get(n, [])])
+            strip.sharex(grid[0] if strip is grid[1] else grid[2])
+            strip.set_xlabel("time (min)")
+        action_legend(fig)
+    else:
+        fig, axes = plt.subplots(2, 1, figsize=(10, 6.5), constrained_layout=True)
     for ax, names, title in ((axes[0], explore, "(a) exploration"), (axes[1], exploit, "(b) exploitation")):
         t0 = 0.0
         for name in names:
@@ -139,10 +154,12 @@ def plot_wellbeing(result: SimResult, path: Path) -> None:
             mean = sum(values) / len(values)
             ax.axhline(mean, color="k", linestyle="--", linewidth=0.8, label=f"mean {mean:.1f} %")
         ax.set_ylim(0, 100)
-        ax.set_xlabel("time (min)")
+        if not actions:
+            ax.set_xlabel("time (min)")
         ax.set_ylabel("wellbeing (%)")
         ax.set_title(f"{title}: seed {result.seed}, user {result.user_id}")
-        ax.legend(loc="lower right", fontsize=8)
+        if ax.get_legend_handles_labels()[0]:  # a config without exploitation leaves (b) empty
+            ax.legend(loc="lower right", fontsize=8)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -153,7 +170,10 @@ def write_outputs(result: SimResult, out: Path, *, perception: str = "oracle", p
     write_q_table(result.table, out / "q_table.csv", result.user_id)
     summary = write_summary(result, out / "summary.json", {"perception": perception})
     if plot:
-        plot_wellbeing(result, out / "wellbeing.png")
+        from dms.simulation.figures import plot_policy, read_actions
+
+        plot_wellbeing(result, out / "wellbeing.png", read_actions(out / "trace.csv"))
+        plot_policy(result.table, PAPER_POLICY, out / POLICY_PICTURE, result.user_id)
     (out / "report.md").write_text(
         report_markdown(result, plot_name="wellbeing.png" if plot else None, perception=perception), encoding="utf-8"
     )
