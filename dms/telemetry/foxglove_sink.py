@@ -6,9 +6,10 @@ the same name in its own :class:`foxglove.Context`; the Foxglove SDK's WebSocket
 context, so the live view and the file carry exactly the same channels and messages.
 
 - JSON topics become JSON channels (``/dms/state``...);
-- ``/camera/color`` and ``/camera/depth`` become ``foxglove.RawImage`` (``bgr8`` and ``16UC1``
-  millimetres), at most ``camera_rate_hz`` frames per second of clock time (0: none), converted
-  only for the frames kept and only while a sink listens;
+- ``/camera/color`` becomes ``foxglove.CompressedImage`` (JPEG, OpenCV's encoder, quality
+  ``jpeg_quality``) and ``/camera/depth`` ``foxglove.RawImage`` (``16UC1``, millimetres), at most
+  ``camera_rate_hz`` frames per second of clock time (0: none), converted only for the frames kept
+  and only while a sink listens;
 - ``/perception/detections`` becomes ``foxglove.ImageAnnotations`` (face boxes, the fused
   detection as a label), drawn over the colour image in Foxglove's Image panel.
 
@@ -67,11 +68,16 @@ def parse_endpoint(text: str, default_host: str = "127.0.0.1") -> tuple[str, int
 class FoxgloveSink:
     """Every telemetry topic logged into one Foxglove context (see the module's docstring)."""
 
-    def __init__(self, *, camera_rate_hz: float = 1.0) -> None:
+    def __init__(self, *, camera_rate_hz: float = 1.0, jpeg_quality: int = 80) -> None:
         if not camera_rate_hz >= 0:
             raise ValueError(f"camera rate must be >= 0 frames/s, got {camera_rate_hz}")
+        if not 1 <= jpeg_quality <= 100:
+            raise ValueError(f"JPEG quality must be in 1-100, got {jpeg_quality}")
         foxglove = require_foxglove()
-        from foxglove.channels import ImageAnnotationsChannel, RawImageChannel
+        from foxglove.channels import CompressedImageChannel, ImageAnnotationsChannel, RawImageChannel
+
+        self.jpeg_quality = jpeg_quality
+        self._encode = json.JSONEncoder(check_circular=False, separators=(",", ":")).encode
 
         self._fg = foxglove
         self.context = foxglove.Context()
@@ -80,7 +86,9 @@ class FoxgloveSink:
         self._channels: dict[str, Any] = {}
         self.messages = 0
         for t in declare_all():
-            if t.kind == "image":
+            if t.name == "/camera/color":
+                self._channels[t.name] = CompressedImageChannel(t.name, context=self.context)
+            elif t.kind == "image":
                 self._channels[t.name] = RawImageChannel(t.name, context=self.context)
             elif t.kind == "annotations":
                 self._channels[t.name] = ImageAnnotationsChannel(t.name, context=self.context)
@@ -131,11 +139,14 @@ class FoxgloveSink:
         channel = self._channels[topic.name]
         log_time = max(0, int(round(t * 1e9)))
         if topic.kind == "json":
-            channel.log(message, log_time=log_time)
+            channel.log(self._encode(message).encode("utf-8"), log_time=log_time)
         elif topic.kind == "image":
             if not self._keep_frame(topic.name, t) or not channel.has_sinks():
                 return
-            channel.log(self._raw_image(topic.name, t, message), log_time=log_time)
+            if topic.name == "/camera/color":
+                channel.log(self._jpeg(t, message.color), log_time=log_time)
+            else:
+                channel.log(self._raw_image(t, message.depth), log_time=log_time)
         else:
             if not channel.has_sinks():
                 return
@@ -151,21 +162,29 @@ class FoxgloveSink:
         self._last_frame_t[name] = t
         return True
 
-    def _raw_image(self, name: str, t: float, frame: Any) -> Any:
+    def _raw_image(self, t: float, depth: Any) -> Any:
         from foxglove.messages import RawImage, Timestamp
 
-        image = frame.color if name == "/camera/color" else frame.depth
-        height, width = image.shape[:2]
-        encoding = "bgr8" if image.ndim == 3 else "16UC1"
+        height, width = depth.shape[:2]
         return RawImage(
             timestamp=Timestamp.from_epoch_secs(max(t, 0.0)),
             frame_id="camera",
             width=width,
             height=height,
-            encoding=encoding,
-            step=width * image.itemsize * (image.shape[2] if image.ndim == 3 else 1),
-            data=image.tobytes(),
+            encoding="16UC1",
+            step=width * depth.itemsize,
+            data=depth.tobytes(),
         )
+
+    def _jpeg(self, t: float, color: Any) -> Any:
+        import cv2
+        from foxglove.messages import CompressedImage, Timestamp
+
+        ok, data = cv2.imencode(".jpg", color, [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
+        if not ok:  # cannot happen for a validated uint8 BGR frame; never let it break the loop
+            raise ValueError("OpenCV could not JPEG-encode a camera frame")
+        return CompressedImage(timestamp=Timestamp.from_epoch_secs(max(t, 0.0)), frame_id="camera",
+                               format="jpeg", data=data.tobytes())  # fmt: skip
 
     def _annotations(self, t: float, message: dict[str, Any]) -> Any:
         from foxglove.messages import (

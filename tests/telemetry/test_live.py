@@ -49,7 +49,8 @@ def test_client_sees_every_channel_and_the_state_moves(live_run: tuple[Simulatio
         advertised = _json_until(ws, "advertise")["channels"]
         topics = {c["topic"]: c for c in advertised}
         assert set(topics) >= DEVICE_TOPICS
-        assert topics["/camera/color"]["schemaName"] == "foxglove.RawImage"
+        assert topics["/camera/color"]["schemaName"] == "foxglove.CompressedImage"
+        assert topics["/camera/depth"]["schemaName"] == "foxglove.RawImage"
         assert topics["/perception/detections"]["schemaName"] == "foxglove.ImageAnnotations"
         state_id = topics["/dms/state"]["id"]
         ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": state_id}]}))
