@@ -11,7 +11,8 @@ context, so the live view and the file carry exactly the same channels and messa
   ``camera_rate_hz`` frames per second of clock time (0: none), converted only for the frames kept
   and only while a sink listens;
 - ``/perception/detections`` becomes ``foxglove.ImageAnnotations`` (face boxes, the fused
-  detection as a label), drawn over the colour image in Foxglove's Image panel.
+  detection as a label and in its ``metadata``: ``detection``, ``body``), drawn over the colour
+  image in Foxglove's Image panel.
 
 Log times are the injected clock's time in nanoseconds (simulated seconds from 0 in ``mini sim``).
 The SDK is optional: install the ``telemetry`` extra (``pip install 'mini-hw[telemetry]'``).
@@ -190,6 +191,7 @@ class FoxgloveSink:
         from foxglove.messages import (
             Color,
             ImageAnnotations,
+            KeyValuePair,
             Point2,
             PointsAnnotation,
             PointsAnnotationType,
@@ -218,4 +220,7 @@ class FoxgloveSink:
             text_color=Color(r=1.0, g=1.0, b=1.0, a=1.0),
             background_color=Color(r=0.0, g=0.0, b=0.0, a=0.6),
         )
-        return ImageAnnotations(points=boxes, texts=[text])
+        detection = str(message.get("detection", ""))
+        body = "yes" if message.get("body") else "no"
+        facts = [KeyValuePair(key="detection", value=detection), KeyValuePair(key="body", value=body)]
+        return ImageAnnotations(points=boxes, texts=[text], metadata=facts)
