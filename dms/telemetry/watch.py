@@ -46,11 +46,13 @@ def satiated_note(params: DmsParams, drives: dict[str, float]) -> str:
         if rate <= 0:
             continue
         wait = max(0.0, (d.activation_level - value) / rate)
+        if value <= 0.0:  # a satiated drive first holds 0 for (at most) its satisfaction time
+            wait += d.satisfaction_s
         if soonest is None or wait < soonest[0]:
             soonest = (wait, d.name)
     text = "Every drive is below its activation level (satiated): the robot rests until a need grows."
     if soonest is not None:
-        text += f" {soonest[1].capitalize()} reaches its level in about {soonest[0]:.0f} s (if nothing lowers it)."
+        text += f" {soonest[1].capitalize()} reaches its level within about {soonest[0]:.0f} s (if nothing lowers it)."
     return text
 
 

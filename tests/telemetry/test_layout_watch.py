@@ -37,7 +37,7 @@ def test_bars_and_sparkline() -> None:
 
 def test_satiated_note_says_which_drive_activates_first() -> None:
     note = satiated_note(DmsParams(), {"interaction": 0.0, "rest": 0.0})
-    assert "below its activation level" in note and "reaches its level in about" in note
+    assert "below its activation level" in note and "reaches its level within about" in note
 
 
 def test_watch_view_follows_the_loop() -> None:
