@@ -105,3 +105,20 @@ def test_record_into_an_unwritable_place_is_one_line(tmp_path: Path, capsys: pyt
                "--no-plot", "--record", str(tmp_path / "no" / "such" / "dir" / "x.mcap")])  # fmt: skip
     err = capsys.readouterr().err
     assert rc == 2 and err.startswith("mini: --record") and err.count("\n") == 1
+
+
+def test_dms_run_on_the_robot_records_and_replays(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``mini dms run --record`` on the fakes (one tick: the loop's first tick is at once, then it
+    waits one tick period and stops), replayed to the same decision."""
+    rec = tmp_path / "robot.mcap"
+    rc = main(["dms", "run", "--duration", "0.01", "--db", str(tmp_path / "l.sqlite"), "--seed", "4",
+               "--record", str(rec)])  # fmt: skip
+    assert rc == 0, capsys.readouterr().err
+    with rec.open("rb") as f:
+        reader = make_reader(f)
+        states = [json.loads(m.data) for _, _, m in reader.iter_messages(topics=["/dms/state"])]
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert len(states) == 1 and json.loads(meta["mini"]["kind"]) == "robot"
+    capsys.readouterr()
+    assert main(["replay", str(rec), "--out", str(tmp_path / "R"), "--no-plot"]) == 0
+    assert "identical" in capsys.readouterr().out
