@@ -249,7 +249,11 @@ class UserDetector:
             fused = self.fusion.push(body, bool(faces))
         if DETECTIONS.subscribed:
             height, width = frame.color.shape[:2]
-            message = {"faces": [[int(v) for v in box] for box in faces], "body": bool(body),
+            candidates = self.body.last_candidates
+            columns = None
+            if candidates is not None and candidates.starts.size:
+                columns = [int(candidates.starts.min()), int(candidates.ends.max())]
+            message = {"faces": [[int(v) for v in box] for box in faces], "body": bool(body), "body_columns": columns,
                        "detection": fused.value, "width": width, "height": height}  # fmt: skip
             DETECTIONS.publish(frame.timestamp, message)
         return fused

@@ -11,8 +11,9 @@ context, so the live view and the file carry exactly the same channels and messa
   ``camera_rate_hz`` frames per second of clock time (0: none), converted only for the frames kept
   and only while a sink listens;
 - ``/perception/detections`` becomes ``foxglove.ImageAnnotations`` (face boxes, the fused
-  detection as a label and in its ``metadata``: ``detection``, ``body``), drawn over the colour
-  image in Foxglove's Image panel.
+  detection as a label and in its ``metadata``: ``detection``, ``body``, ``body_columns``, the
+  torso candidates' column span in depth pixels), drawn over the colour image in Foxglove's
+  Image panel.
 
 Log times are the injected clock's time in nanoseconds (simulated seconds from 0 in ``mini sim``).
 The SDK is optional: install the ``telemetry`` extra (``pip install 'mini-hw[telemetry]'``).
@@ -222,5 +223,8 @@ class FoxgloveSink:
         )
         detection = str(message.get("detection", ""))
         body = "yes" if message.get("body") else "no"
-        facts = [KeyValuePair(key="detection", value=detection), KeyValuePair(key="body", value=body)]
+        columns = message.get("body_columns")
+        span = "" if not columns else f"{columns[0]}-{columns[1]}"
+        facts = [KeyValuePair(key="detection", value=detection), KeyValuePair(key="body", value=body),
+                 KeyValuePair(key="body_columns", value=span)]  # fmt: skip
         return ImageAnnotations(points=boxes, texts=[text], metadata=facts)

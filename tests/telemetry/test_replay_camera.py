@@ -37,7 +37,7 @@ def test_recorded_frames_come_back_at_their_times(camera_recording: Path) -> Non
     detections = read_raw_topics(camera_recording, ["/perception/detections"])
     assert len(detections) == 60 and detections[0].schema_name == "foxglove.ImageAnnotations"
     decoded = protobuf_class(detections[-1]).FromString(detections[-1].data)
-    assert {kv.key for kv in decoded.metadata} == {"detection", "body"}
+    assert {kv.key for kv in decoded.metadata} == {"detection", "body", "body_columns"}
     clock = SimulatedClock()
     camera = _camera(camera_recording, clock)
     with camera:  # type: ignore[attr-defined]
