@@ -17,8 +17,9 @@ exit 1.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from mini_hw.clock import MonotonicClock
@@ -26,6 +27,7 @@ from mini_hw.config import load_config
 from mini_hw.device import Device
 from mini_hw.devices import RGB, Expression
 from mini_hw.errors import InvalidCommandError
+from mini_hw.resources import build_device, build_resources
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
 
@@ -112,23 +114,31 @@ def _fail(message: str) -> int:
     return EXIT_USAGE
 
 
-def open_device(args: argparse.Namespace, kind: str) -> Any:
-    """The configured driver of ``kind``, opened, on the wall clock."""
-    dev_cfg = load_config(args.config).devices[kind]
-    device: Device = dev_cfg.driver_class(dev_cfg.params, clock=MonotonicClock(), name=kind)
-    device.open()
-    return device
+@contextlib.contextmanager
+def open_device(config: str | None, kind: str) -> Iterator[Any]:
+    """The configured driver of ``kind`` (and the shared resource it names, if any), opened on the
+    wall clock, closed again afterwards (the device first, then its resource)."""
+    cfg = load_config(config)
+    dev_cfg = cfg.devices[kind]
+    clock = MonotonicClock()
+    resources = {n: r for n, r in build_resources(cfg, clock).items() if n == dev_cfg.resource}
+    with contextlib.ExitStack() as stack:
+        for resource in resources.values():
+            resource.open()
+            stack.callback(resource.close)
+        device: Device = build_device(dev_cfg, clock, resources)
+        device.open()
+        stack.callback(device.close)
+        yield device
 
 
 def _run(args: argparse.Namespace, kind: str, action: Callable[[Any], int]) -> int:
     """Open the device, run ``action``, close it; invalid arguments are usage errors (exit 2)."""
-    device = open_device(args, kind)
-    try:
-        return action(device)
-    except InvalidCommandError as exc:
-        return _fail(str(exc))
-    finally:
-        device.close()
+    with open_device(args.config, kind) as device:
+        try:
+            return action(device)
+        except InvalidCommandError as exc:
+            return _fail(str(exc))
 
 
 def servo_move(args: argparse.Namespace) -> int:

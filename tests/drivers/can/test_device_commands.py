@@ -8,7 +8,6 @@ from pathlib import Path
 
 import pytest
 
-from drivers.bodyboard.link import open_links
 from hal_fakes.emulators.bodyboard import BodyBoardEmulator
 from mini_hw.cli import main
 from mini_hw.devices import RGB
@@ -17,7 +16,8 @@ from tests.drivers.can.conftest import wait_until
 
 def _config(tmp_path: Path, channel: str, kind: str) -> str:
     cfg = tmp_path / f"{kind}.toml"
-    cfg.write_text(f'[{kind}]\ndriver = "bodyboard"\ninterface = "virtual"\nchannel = "{channel}"\n')
+    cfg.write_text(f'[resources.body]\ntype = "bodyboard"\ninterface = "virtual"\nchannel = "{channel}"\n\n'
+                   f'[{kind}]\ndriver = "bodyboard"\nresource = "body"\n')  # fmt: skip
     return str(cfg)
 
 
@@ -36,8 +36,16 @@ def test_touch_wait_reports_the_pad_touched_on_the_board(
     result: list[int] = []
     waiter = threading.Thread(target=lambda: result.append(main(["touch", "wait", "--timeout", "20", "--config", cfg])))
     waiter.start()
-    wait_until(lambda: bool(open_links()), timeout=10.0, what="the command opened the board's link")
-    emulator.touch(1)  # pad 1 is "belly"
+    # The pad's state at open is the initial state, not a touch: press it again and again (holding
+    # each press longer than the 30 ms debounce) until the command has seen one, within a deadline.
+    pause = threading.Event()
+    for _ in range(100):
+        if not waiter.is_alive():
+            break
+        emulator.touch(1)  # pad 1 is "belly"
+        pause.wait(0.1)
+        emulator.release(1)
+        pause.wait(0.1)
     waiter.join(20.0)
     assert result == [0]
     assert capsys.readouterr().out.strip() == "touched: belly"
