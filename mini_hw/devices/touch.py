@@ -10,7 +10,7 @@ from typing import Any, ClassVar
 from mini_hw import telemetry
 from mini_hw.clock import deadline
 from mini_hw.device import Device
-from mini_hw.errors import InvalidCommandError
+from mini_hw.devices.checks import check_choice, check_number, check_optional_timeout
 
 DEFAULT_PADS: tuple[str, ...] = ("head", "belly", "left_arm", "right_arm")
 
@@ -89,13 +89,11 @@ class TouchSensors(Device):
         """Wait until a touch begins (on ``pad``, or on any pad); returns its event, or None when
         ``timeout`` seconds passed first (``None``: wait forever). The events polled while waiting
         are consumed, as by :meth:`poll_events`."""
+        if pad is not None:
+            pad = check_choice(self.name, "pad", pad, self.pads)
+        timeout = check_optional_timeout(self.name, "timeout", timeout)
+        poll_s = check_number(self.name, "poll_s", poll_s, 0.0, low_open=True)
         self._require_open()
-        if pad is not None and pad not in self.pads:
-            raise InvalidCommandError(self.name, f"unknown pad {pad!r} (pads: {', '.join(self.pads)})")
-        if timeout is not None and not timeout >= 0:
-            raise InvalidCommandError(self.name, f"timeout must be >= 0 s or None, got {timeout}")
-        if not poll_s > 0:
-            raise InvalidCommandError(self.name, f"poll_s must be > 0, got {poll_s}")
         until = deadline(self.clock, timeout)
         while True:
             for e in self.poll_events():

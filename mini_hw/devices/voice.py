@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from mini_hw import telemetry
 from mini_hw.clock import deadline
 from mini_hw.device import Device
-from mini_hw.errors import InvalidCommandError
+from mini_hw.devices.checks import check_number, check_optional_timeout
 
 
 class VoiceEventKind(enum.StrEnum):
@@ -66,11 +66,9 @@ class VoiceActivity(Device):
     def wait_for_speech(self, timeout: float | None = None, poll_s: float = 0.02) -> VoiceEvent | None:
         """Wait until speech starts; returns its event, or None when ``timeout`` seconds passed
         first (``None``: wait forever). Events polled while waiting are consumed."""
+        timeout = check_optional_timeout(self.name, "timeout", timeout)
+        poll_s = check_number(self.name, "poll_s", poll_s, 0.0, low_open=True)
         self._require_open()
-        if timeout is not None and not timeout >= 0:
-            raise InvalidCommandError(self.name, f"timeout must be >= 0 s or None, got {timeout}")
-        if not poll_s > 0:
-            raise InvalidCommandError(self.name, f"poll_s must be > 0, got {poll_s}")
         until = deadline(self.clock, timeout)
         while True:
             for e in self.poll_events():

@@ -21,10 +21,12 @@ def test_wait_for_touch_returns_the_touch_or_none_after_the_timeout() -> None:
         touch.touch("head")
         event = touch.wait_for_touch(timeout=1.0, pad="head")
         assert event is not None and event.pad == "head" and event.touched
-        with pytest.raises(InvalidCommandError, match="unknown pad"):
+        with pytest.raises(InvalidCommandError, match="pad"):
             touch.wait_for_touch(1.0, pad="nose")
         with pytest.raises(InvalidCommandError, match="timeout"):
             touch.wait_for_touch(float("nan"))
+        with pytest.raises(InvalidCommandError, match="timeout"):
+            touch.wait_for_touch("soon")  # type: ignore[arg-type]
 
 
 def test_when_touched_and_when_released_are_called_as_events_are_polled() -> None:
