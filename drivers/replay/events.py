@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from mini_hw.devices.tablet import Tablet, TabletContent, TabletEvent, TabletEventKind
+from mini_hw.devices.tablet import Tablet, TabletContent, TabletEvent, TabletEventKind, TabletInfo
 from mini_hw.devices.touch import TouchEvent, TouchParams, TouchSensors
 from mini_hw.devices.voice import VoiceActivity, VoiceEvent, VoiceEventKind
 from mini_hw.errors import DeviceInitError
@@ -122,6 +122,12 @@ class ReplayTablet(Tablet):
     """Taps and choices from ``/tablet/event`` of a recording; what it is told to show goes nowhere."""
 
     Params: ClassVar[type[Any]] = ReplayParams
+    INFO = TabletInfo(max_options=1000, max_text_chars=100_000)
+    """Generous limits: replay must accept whatever the recorded tablet accepted."""
+
+    @property
+    def info(self) -> TabletInfo:
+        return self.INFO
 
     def _open(self) -> None:
         topic = "/tablet/event"
