@@ -74,12 +74,16 @@ class WatchView:
         self.health: dict[str, str] = {}
         self._health_t: float | None = None
         self.last: dict[str, Any] | None = None
+        self._t0: float | None = None
+        """Clock time of the first state: the view counts seconds since the run started."""
         self._live = Live(self.render(), console=console, refresh_per_second=4, transient=False)
         self._live.start()
         self._subscription = telemetry.subscribe(self._on_state, ["/dms/state"])
 
     def _on_state(self, topic: telemetry.Topic, t: float, message: dict[str, Any]) -> None:
         self.last = message
+        if self._t0 is None:
+            self._t0 = float(message["t_s"])
         self.wellbeing.append(float(message["wellbeing_pct"]))
         if self.robot is not None and (self._health_t is None or t - self._health_t >= self.health_every_s):
             self._health_t = t
@@ -95,7 +99,8 @@ class WatchView:
         state = self.last
         if state is None:
             return Text("waiting for the first tick...")
-        drives = Table(title=f"t = {state['t_s']:.0f} s   phase {state['phase']}   user id {state['user_id']}",
+        elapsed = float(state["t_s"]) - (self._t0 or 0.0)
+        drives = Table(title=f"t = {elapsed:.0f} s   phase {state['phase']}   user id {state['user_id']}",
                        show_edge=False)  # fmt: skip
         for column in ("drive", "level", "value", "motivation"):
             drives.add_column(column)
