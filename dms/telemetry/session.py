@@ -17,6 +17,7 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 from mini_hw import telemetry
+from mini_hw.cli.argtypes import finite_float, non_negative_float
 from mini_hw.clock import MonotonicClock
 
 if TYPE_CHECKING:
@@ -28,10 +29,10 @@ def add_arguments(parser: argparse.ArgumentParser, *, pace: bool = False, watch:
     group = parser.add_argument_group("telemetry (extra 'telemetry': pip install 'mini-hw[telemetry]')")
     group.add_argument("--record", metavar="FILE.mcap", help="record every telemetry channel into an MCAP file")
     group.add_argument("--live", metavar="[HOST:]PORT", help="serve the live Foxglove view (host 127.0.0.1)")
-    group.add_argument("--camera-rate", type=float, default=1.0, metavar="HZ",
+    group.add_argument("--camera-rate", type=non_negative_float, default=1.0, metavar="HZ",
                        help="camera frames per second of clock time sent to Foxglove (default 1, 0: none)")  # fmt: skip
     if pace:
-        group.add_argument("--pace", type=float, metavar="X",
+        group.add_argument("--pace", type=finite_float, metavar="X",
                            help="X times real time (1: as the robot would; default: as fast as possible)")  # fmt: skip
     if watch:
         group.add_argument("--watch", action="store_true", help="show drives, action and wellbeing in the terminal")

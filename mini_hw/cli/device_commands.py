@@ -22,6 +22,7 @@ import sys
 from collections.abc import Callable, Iterator
 from typing import Any
 
+from mini_hw.cli.argtypes import finite_float, non_negative_float
 from mini_hw.clock import MonotonicClock
 from mini_hw.config import load_config
 from mini_hw.device import Device
@@ -39,11 +40,12 @@ def register(sub: Any) -> None:
     move = servo_sub.add_parser("move", help="move JOINT to DEG degrees, wait until it is there, torque off")
     _config(move)
     move.add_argument("joint", help="base, left_arm, right_arm, head_pan or head_tilt")
-    move.add_argument("degrees", type=float, help="target angle, degrees (0 at the joint's centre)")
+    move.add_argument("degrees", type=finite_float, help="target angle, degrees (0 at the joint's centre)")
     how = move.add_mutually_exclusive_group()
-    how.add_argument("--duration", type=float, metavar="S", help="arrive in S seconds")
-    how.add_argument("--speed", type=float, metavar="DPS", help="move at DPS degrees per second")
-    move.add_argument("--timeout", type=float, default=10.0, metavar="S", help="give up after S s (default 10)")
+    how.add_argument("--duration", type=finite_float, metavar="S", help="arrive in S seconds")
+    how.add_argument("--speed", type=finite_float, metavar="DPS", help="move at DPS degrees per second")
+    move.add_argument("--timeout", type=non_negative_float, default=10.0, metavar="S",
+                      help="give up after S s (default 10)")  # fmt: skip
     move.set_defaults(func=servo_move)
     read = servo_sub.add_parser("read", help="print every joint's present position")
     _config(read)
@@ -66,7 +68,7 @@ def register(sub: Any) -> None:
         _config(p)
         p.add_argument("color", help="R,G,B or #rrggbb")
         if part == "heart":
-            p.add_argument("--bpm", type=float, help="beat rate, beats per minute (0: steady)")
+            p.add_argument("--bpm", type=finite_float, help="beat rate, beats per minute (0: steady)")
         p.set_defaults(func=leds_set, part=part)
     off = leds_sub.add_parser("off", help="turn every LED off")
     _config(off)
@@ -76,7 +78,8 @@ def register(sub: Any) -> None:
     _config(say)
     say.add_argument("text")
     say.add_argument("--lang", metavar="CODE", help="language code, e.g. es or en (default: the configured one)")
-    say.add_argument("--timeout", type=float, default=60.0, metavar="S", help="stop waiting after S s (default 60)")
+    say.add_argument("--timeout", type=non_negative_float, default=60.0, metavar="S",
+                     help="stop waiting after S s (default 60)")  # fmt: skip
     say.set_defaults(func=say_text)
 
     touch = sub.add_parser("touch", help="wait for a touch on the pads")
@@ -85,7 +88,8 @@ def register(sub: Any) -> None:
     wait = touch_sub.add_parser("wait", help="wait until a pad is touched and print which (exit 1 on timeout)")
     _config(wait)
     wait.add_argument("--pad", help="only this pad")
-    wait.add_argument("--timeout", type=float, metavar="S", help="give up after S seconds (default: wait forever)")
+    wait.add_argument("--timeout", type=non_negative_float, metavar="S",
+                      help="give up after S seconds (default: wait forever)")  # fmt: skip
     wait.set_defaults(func=touch_wait)
 
     voice = sub.add_parser("voice", help="watch the voice activity detector")
@@ -93,7 +97,8 @@ def register(sub: Any) -> None:
     voice.set_defaults(func=_help(voice))
     watch = voice_sub.add_parser("watch", help="print each speech start and end (until --duration or Ctrl-C)")
     _config(watch)
-    watch.add_argument("--duration", type=float, metavar="S", help="stop after S seconds (default: until Ctrl-C)")
+    watch.add_argument("--duration", type=non_negative_float, metavar="S",
+                       help="stop after S seconds (default: until Ctrl-C)")  # fmt: skip
     watch.set_defaults(func=voice_watch)
 
 

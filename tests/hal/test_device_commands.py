@@ -56,7 +56,6 @@ def test_touch_wait_times_out_with_exit_1(capsys: pytest.CaptureFixture[str]) ->
     [
         ("servo", "move", "head_pan", "99"),
         ("servo", "move", "nose", "1"),
-        ("servo", "move", "head_pan", "nan"),
         ("servo", "move", "head_pan", "10", "--duration", "-1"),
         ("eyes", "show", "grumpy"),
         ("leds", "heart", "300,0,0"),
@@ -65,13 +64,31 @@ def test_touch_wait_times_out_with_exit_1(capsys: pytest.CaptureFixture[str]) ->
         ("leds", "heart", "255,0,0", "--bpm", "1000"),
         ("say", "   "),
         ("touch", "wait", "--pad", "nose", "--timeout", "1"),
-        ("touch", "wait", "--timeout", "-1"),
-        ("voice", "watch", "--duration", "-1"),
     ],
 )
 def test_bad_arguments_are_one_line_and_exit_2(capsys: pytest.CaptureFixture[str], argv: tuple[str, ...]) -> None:
     rc, _, err = _run(capsys, *argv)
     assert rc == 2 and err.startswith("mini: ") and err.count("\n") == 1, err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ("servo", "move", "head_pan", "nan"),
+        ("servo", "move", "head_pan", "inf"),
+        ("leds", "heart", "255,0,0", "--bpm", "nan"),
+        ("touch", "wait", "--timeout", "-1"),
+        ("voice", "watch", "--duration", "-1"),
+        ("say", "hi", "--timeout", "nan"),
+    ],
+)
+def test_non_finite_or_negative_numbers_are_argparse_usage_errors(
+    capsys: pytest.CaptureFixture[str], argv: tuple[str, ...]
+) -> None:
+    with pytest.raises(SystemExit) as exited:
+        main(list(argv))
+    err = capsys.readouterr().err
+    assert exited.value.code == 2 and "error: argument" in err.splitlines()[-1]
 
 
 def test_a_device_that_cannot_open_is_exit_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
