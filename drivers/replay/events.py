@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Annotated, Any, ClassVar
 
 from mini_hw.devices.tablet import Tablet, TabletContent, TabletEvent, TabletEventKind, TabletInfo
 from mini_hw.devices.touch import TouchEvent, TouchParams, TouchSensors
 from mini_hw.devices.voice import VoiceActivity, VoiceEvent, VoiceEventKind
 from mini_hw.errors import DeviceInitError
+from mini_hw.params import PathSpec
 from mini_hw.recording import RecordingError, read_json_topics
 
 
@@ -16,7 +17,7 @@ from mini_hw.recording import RecordingError, read_json_topics
 class ReplayParams:
     """``file``: the MCAP recording to play back."""
 
-    file: str = ""
+    file: Annotated[str, PathSpec("file")] = ""
 
     def __post_init__(self) -> None:
         if not self.file:
