@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -48,38 +47,6 @@ def read_json_topics(path: str | Path, topics: Iterable[str]) -> dict[str, list[
     except OSError as exc:
         raise RecordingError(path, f"cannot read: {exc.strerror or exc}") from None
     except Exception as exc:  # the mcap library raises many kinds for a damaged or foreign file
-        raise RecordingError(path, f"not a readable MCAP recording ({type(exc).__name__}: {exc})") from None
-    return out
-
-
-@dataclass(frozen=True)
-class RawMessage:
-    """One recorded message as stored: its topic, log time (clock seconds), schema and bytes."""
-
-    topic: str
-    t: float
-    schema_name: str
-    schema_encoding: str
-    schema_data: bytes
-    data: bytes
-
-
-def read_raw_topics(path: str | Path, topics: Iterable[str]) -> list[RawMessage]:
-    """Every message of ``topics`` undecoded, in log-time order (for binary schemas: images)."""
-    reader_mod = _mcap_reader()
-    out: list[RawMessage] = []
-    try:
-        with Path(path).open("rb") as f:
-            for schema, channel, message in reader_mod.make_reader(f).iter_messages(
-                topics=list(topics), log_time_order=True
-            ):
-                name, encoding, data = (schema.name, schema.encoding, schema.data) if schema else ("", "", b"")
-                out.append(RawMessage(channel.topic, message.log_time / 1e9, name, encoding, data, message.data))
-    except FileNotFoundError:
-        raise RecordingError(path, "no such file") from None
-    except OSError as exc:
-        raise RecordingError(path, f"cannot read: {exc.strerror or exc}") from None
-    except Exception as exc:
         raise RecordingError(path, f"not a readable MCAP recording ({type(exc).__name__}: {exc})") from None
     return out
 

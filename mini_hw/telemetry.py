@@ -148,5 +148,4 @@ TABLET_EVENT = topic("/tablet/event", description="taps and choices on the table
 SPEAKER = topic("/speaker/utterance", description="texts said, sounds played, stops")
 TOUCH = topic("/touch/event", description="touch and release events as the loop polled them")
 VOICE = topic("/voice/segment", description="speech started / ended events as the loop polled them")
-CAMERA_COLOR = topic("/camera/color", "image", "colour image of each frame read")
-CAMERA_DEPTH = topic("/camera/depth", "image", "depth map (mm) of each frame read")
+CAMERA = topic("/camera/frame", "image", "each RGB-D frame read (sinks write /camera/color, /camera/depth...)")

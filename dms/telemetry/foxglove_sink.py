@@ -6,10 +6,12 @@ the same name in its own :class:`foxglove.Context`; the Foxglove SDK's WebSocket
 context, so the live view and the file carry exactly the same channels and messages.
 
 - JSON topics become JSON channels (``/dms/state``...);
-- ``/camera/color`` becomes ``foxglove.CompressedImage`` (JPEG, OpenCV's encoder, quality
-  ``jpeg_quality``) and ``/camera/depth`` ``foxglove.RawImage`` (``16UC1``, millimetres), at most
-  ``camera_rate_hz`` frames per second of clock time (0: none), converted only for the frames kept
-  and only while a sink listens;
+- each frame of ``/camera/frame`` becomes three JSON ``foxglove.CompressedImage`` messages,
+  ``/camera/color`` (JPEG), ``/camera/depth`` and ``/camera/confidence`` (16-bit PNG, lossless):
+  the format of ``mini camera record`` (:mod:`drivers.replay.recording`), so the ``replay``
+  camera driver plays the frames of a telemetry recording too. At most ``camera_rate_hz`` frames
+  per second of clock time (0: none), encoded only for the frames kept and only while a sink
+  listens;
 - ``/perception/detections`` becomes ``foxglove.ImageAnnotations`` (face boxes, the fused
   detection as a label and in its ``metadata``: ``detection``, ``body``, ``body_columns``, the
   torso candidates' column span in depth pixels), drawn over the colour image in Foxglove's
@@ -21,6 +23,7 @@ The SDK is optional: install the ``telemetry`` extra (``pip install 'mini-hw[tel
 
 from __future__ import annotations
 
+import dataclasses
 import ipaddress
 import json
 from pathlib import Path
@@ -70,28 +73,32 @@ def parse_endpoint(text: str, default_host: str = "127.0.0.1") -> tuple[str, int
 class FoxgloveSink:
     """Every telemetry topic logged into one Foxglove context (see the module's docstring)."""
 
-    def __init__(self, *, camera_rate_hz: float = 1.0, jpeg_quality: int = 80) -> None:
+    def __init__(self, *, camera_rate_hz: float = 1.0) -> None:
         if not camera_rate_hz >= 0:
             raise ValueError(f"camera rate must be >= 0 frames/s, got {camera_rate_hz}")
-        if not 1 <= jpeg_quality <= 100:
-            raise ValueError(f"JPEG quality must be in 1-100, got {jpeg_quality}")
         foxglove = require_foxglove()
-        from foxglove.channels import CompressedImageChannel, ImageAnnotationsChannel, RawImageChannel
+        from foxglove.channels import ImageAnnotationsChannel
 
-        self.jpeg_quality = jpeg_quality
+        from drivers.replay import recording as camera_format
+
+        self._camera_format = camera_format
         self._encode = json.JSONEncoder(check_circular=False, separators=(",", ":")).encode
 
         self._fg = foxglove
         self.context = foxglove.Context()
         self.camera_period_s = 1.0 / camera_rate_hz if camera_rate_hz > 0 else None
-        self._last_frame_t: dict[str, float] = {}
+        self._last_frame_t: float | None = None
         self._channels: dict[str, Any] = {}
+        self._image_channels: dict[str, Any] = {}
         self.messages = 0
+        image_schema = foxglove.Schema(name=camera_format.SCHEMA_NAME, encoding="jsonschema",
+                                       data=json.dumps(camera_format.SCHEMA).encode())  # fmt: skip
+        for name in camera_format.TOPICS:
+            self._image_channels[name] = foxglove.Channel(name, message_encoding="json", schema=image_schema,
+                                                          context=self.context)  # fmt: skip
         for t in declare_all():
-            if t.name == "/camera/color":
-                self._channels[t.name] = CompressedImageChannel(t.name, context=self.context)
-            elif t.kind == "image":
-                self._channels[t.name] = RawImageChannel(t.name, context=self.context)
+            if t.kind == "image":
+                self._channels[t.name] = None  # written to the image channels above
             elif t.kind == "annotations":
                 self._channels[t.name] = ImageAnnotationsChannel(t.name, context=self.context)
             else:
@@ -101,15 +108,20 @@ class FoxgloveSink:
         self._subscription = telemetry.subscribe(self._on_message, list(self._channels))
 
     # -- sinks ---------------------------------------------------------------------------------
-    def record(self, path: str | Path, metadata: dict[str, Any] | None = None) -> None:
+    def record(self, path: str | Path, metadata: dict[str, Any] | None = None, camera_info: Any = None) -> None:
         """Start writing every channel into the MCAP file ``path`` (replaced if it exists);
-        ``metadata`` (JSON-able values) goes into the file's ``mini`` metadata record."""
+        ``metadata`` (JSON-able values) goes into the file's ``mini`` metadata record, and the
+        camera's ``camera_info`` (a :class:`~mini_hw.devices.camera.CameraInfo`) into the record the
+        replay camera reads."""
         try:
             writer = self._fg.open_mcap(str(path), allow_overwrite=True, context=self.context)
         except Exception as exc:  # the SDK raises its own error types for I/O failures
             raise ValueError(f"--record {path}: cannot write: {exc}") from None
         if metadata:
             writer.write_metadata(METADATA_NAME, {k: json.dumps(v) for k, v in metadata.items()})
+        if camera_info is not None:
+            info = dataclasses.asdict(camera_info)
+            writer.write_metadata("camera_info", {k: json.dumps(v) for k, v in info.items()})
         self._writers.append(writer)
 
     def serve(self, host: str = "127.0.0.1", port: int = 8765) -> int:
@@ -143,50 +155,24 @@ class FoxgloveSink:
         if topic.kind == "json":
             channel.log(self._encode(message).encode("utf-8"), log_time=log_time)
         elif topic.kind == "image":
-            if not self._keep_frame(topic.name, t) or not channel.has_sinks():
+            if not self._keep_frame(t) or not any(c.has_sinks() for c in self._image_channels.values()):
                 return
-            if topic.name == "/camera/color":
-                channel.log(self._jpeg(t, message.color), log_time=log_time)
-            else:
-                channel.log(self._raw_image(t, message.depth), log_time=log_time)
+            for name, part in self._camera_format.frame_messages(message):
+                self._image_channels[name].log(self._encode(part).encode("utf-8"), log_time=log_time)
         else:
             if not channel.has_sinks():
                 return
             channel.log(self._annotations(t, message), log_time=log_time)
         self.messages += 1
 
-    def _keep_frame(self, name: str, t: float) -> bool:
+    def _keep_frame(self, t: float) -> bool:
         if self.camera_period_s is None:
             return False
-        last = self._last_frame_t.get(name)
+        last = self._last_frame_t
         if last is not None and t - last < self.camera_period_s - 1e-9:
             return False
-        self._last_frame_t[name] = t
+        self._last_frame_t = t
         return True
-
-    def _raw_image(self, t: float, depth: Any) -> Any:
-        from foxglove.messages import RawImage, Timestamp
-
-        height, width = depth.shape[:2]
-        return RawImage(
-            timestamp=Timestamp.from_epoch_secs(max(t, 0.0)),
-            frame_id="camera",
-            width=width,
-            height=height,
-            encoding="16UC1",
-            step=width * depth.itemsize,
-            data=depth.tobytes(),
-        )
-
-    def _jpeg(self, t: float, color: Any) -> Any:
-        import cv2
-        from foxglove.messages import CompressedImage, Timestamp
-
-        ok, data = cv2.imencode(".jpg", color, [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
-        if not ok:  # cannot happen for a validated uint8 BGR frame; never let it break the loop
-            raise ValueError("OpenCV could not JPEG-encode a camera frame")
-        return CompressedImage(timestamp=Timestamp.from_epoch_secs(max(t, 0.0)), frame_id="camera",
-                               format="jpeg", data=data.tobytes())  # fmt: skip
 
     def _annotations(self, t: float, message: dict[str, Any]) -> Any:
         from foxglove.messages import (

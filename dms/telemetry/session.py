@@ -130,7 +130,9 @@ def open_session(
             session.add(sink)
             session.sink = sink
             if record:
-                sink.record(record, run_metadata(loop, dms_table, **metadata))
+                camera = getattr(robot, "camera", None)
+                sink.record(record, run_metadata(loop, dms_table, **metadata),
+                            camera_info=camera.info if camera is not None else None)  # fmt: skip
             if endpoint is not None:
                 session.port = sink.serve(*endpoint)
                 print(f"mini: Foxglove live view on ws://{endpoint[0]}:{session.port} "

@@ -60,6 +60,26 @@ def _encode(image: npt.NDArray[Any], fmt: str) -> bytes:
     return bytes(data)
 
 
+def frame_messages(frame: RGBDFrame, color_format: str = "jpeg") -> list[tuple[str, dict[str, Any]]]:
+    """The three ``(topic, foxglove.CompressedImage as JSON)`` messages of one frame, as this
+    format stores them (also what the telemetry's MCAP recordings and live view send)."""
+    stamp = max(0, int(round(frame.timestamp * 1e9)))
+    parts = (
+        (TOPICS[0], frame.color, color_format),
+        (TOPICS[1], frame.depth, "png"),
+        (TOPICS[2], frame.confidence, "png"),
+    )
+    return [
+        (topic, {
+            "timestamp": {"sec": stamp // 1_000_000_000, "nsec": stamp % 1_000_000_000},
+            "frame_id": "camera",
+            "data": base64.b64encode(_encode(image, fmt)).decode("ascii"),
+            "format": fmt,
+        })
+        for topic, image, fmt in parts
+    ]  # fmt: skip
+
+
 class RecordingWriter:
     """Writes frames to an MCAP file; use as a context manager so the file is finished on every way out."""
 
@@ -80,18 +100,7 @@ class RecordingWriter:
 
     def add(self, frame: RGBDFrame) -> None:
         stamp = max(0, int(round(frame.timestamp * 1e9)))
-        parts = (
-            (TOPICS[0], frame.color, self.color_format),
-            (TOPICS[1], frame.depth, "png"),
-            (TOPICS[2], frame.confidence, "png"),
-        )
-        for topic, image, fmt in parts:
-            message = {
-                "timestamp": {"sec": stamp // 1_000_000_000, "nsec": stamp % 1_000_000_000},
-                "frame_id": "camera",
-                "data": base64.b64encode(_encode(image, fmt)).decode("ascii"),
-                "format": fmt,
-            }
+        for topic, message in frame_messages(frame, self.color_format):
             self._writer.add_message(
                 self._channels[topic], log_time=stamp, publish_time=stamp, sequence=frame.frame_number,
                 data=json.dumps(message).encode(),

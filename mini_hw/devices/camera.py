@@ -96,10 +96,8 @@ class Camera(Device):
         timeout = check_optional_timeout(self.name, "timeout", timeout)
         self._require_open()
         frame = validate_frame(self._read(timeout), self.info, self.name)
-        if telemetry.CAMERA_COLOR.subscribed:
-            telemetry.CAMERA_COLOR.publish(frame.timestamp, frame)
-        if telemetry.CAMERA_DEPTH.subscribed:
-            telemetry.CAMERA_DEPTH.publish(frame.timestamp, frame)
+        if telemetry.CAMERA.subscribed:
+            telemetry.CAMERA.publish(frame.timestamp, frame)
         return frame
 
     @abc.abstractmethod

@@ -13,15 +13,17 @@ from mini_hw import telemetry
 from mini_hw.clock import SimulatedClock
 from mini_hw.devices import RGB
 
-DEVICE_TOPICS = {
+JSON_TOPICS = {
     "/servos/state", "/eyes/expression", "/leds/state", "/tablet/screen", "/tablet/event", "/speaker/utterance",
-    "/touch/event", "/voice/segment", "/camera/color", "/camera/depth", "/perception/detections",
-    "/dms/state", "/dms/q_update",
+    "/touch/event", "/voice/segment", "/dms/state", "/dms/q_update",
 }  # fmt: skip
+BUS_TOPICS = JSON_TOPICS | {"/camera/frame", "/perception/detections"}
+FOXGLOVE_CHANNELS = JSON_TOPICS | {"/camera/color", "/camera/depth", "/camera/confidence", "/perception/detections"}
+"""What Foxglove sees: each frame of /camera/frame becomes three image channels."""
 
 
 def test_every_channel_of_the_issue_is_a_topic() -> None:
-    assert {t.name for t in telemetry.topics()} >= DEVICE_TOPICS
+    assert {t.name for t in telemetry.topics()} >= BUS_TOPICS
 
 
 def test_no_subscriber_means_not_subscribed() -> None:

@@ -14,6 +14,7 @@ from dms.simulation.sim import Simulation
 from dms.telemetry.layout import build_layout
 from dms.telemetry.watch import WatchView, bar, satiated_note, sparkline
 from mini_hw import telemetry
+from tests.telemetry.test_bus import FOXGLOVE_CHANNELS
 
 LAYOUT = Path(__file__).resolve().parents[2] / "configs" / "foxglove" / "mini-layout.json"
 
@@ -25,9 +26,8 @@ def test_shipped_layout_is_the_generated_one() -> None:
 def test_layout_refers_only_to_published_topics() -> None:
     text = LAYOUT.read_text(encoding="utf-8")
     json.loads(text)
-    topics = {t.name for t in telemetry.topics()}
     for used in ("/dms/state", "/dms/q_update", "/camera/color", "/perception/detections"):
-        assert f'"{used}' in text and used in topics
+        assert f'"{used}' in text and used in FOXGLOVE_CHANNELS
 
 
 def test_bars_and_sparkline() -> None:

@@ -16,7 +16,7 @@ from websockets.sync.client import ClientConnection, connect
 from dms.simulation.sim import Simulation
 from dms.telemetry.foxglove_sink import parse_endpoint
 from dms.telemetry.session import open_session
-from tests.telemetry.test_bus import DEVICE_TOPICS
+from tests.telemetry.test_bus import FOXGLOVE_CHANNELS
 
 SUBPROTOCOLS: Any = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
 DEADLINE_S = 10.0
@@ -48,9 +48,9 @@ def test_client_sees_every_channel_and_the_state_moves(live_run: tuple[Simulatio
     with connect(f"ws://127.0.0.1:{session.port}", subprotocols=SUBPROTOCOLS, open_timeout=DEADLINE_S) as ws:
         advertised = _json_until(ws, "advertise")["channels"]
         topics = {c["topic"]: c for c in advertised}
-        assert set(topics) >= DEVICE_TOPICS
-        assert topics["/camera/color"]["schemaName"] == "foxglove.CompressedImage"
-        assert topics["/camera/depth"]["schemaName"] == "foxglove.RawImage"
+        assert set(topics) >= FOXGLOVE_CHANNELS
+        for image in ("/camera/color", "/camera/depth", "/camera/confidence"):
+            assert topics[image]["schemaName"] == "foxglove.CompressedImage"
         assert topics["/perception/detections"]["schemaName"] == "foxglove.ImageAnnotations"
         state_id = topics["/dms/state"]["id"]
         ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": state_id}]}))

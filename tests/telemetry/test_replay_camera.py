@@ -1,63 +1,55 @@
-"""``camera.replay`` plays the frames of a recording into anything that reads a camera."""
+"""The camera frames of a ``--record`` telemetry recording are in the ``mini camera record``
+format: the ``replay`` camera driver plays them into anything that reads a camera."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import pytest
+from mcap.reader import make_reader
 
 from dms.perception import UserDetector
-from drivers.replay.camera import protobuf_class
 from mini_hw.cli import main
 from mini_hw.clock import SimulatedClock
 from mini_hw.config import parse_config
-from mini_hw.errors import DeviceInitError, DeviceTimeoutError
-from mini_hw.recording import read_raw_topics
+from mini_hw.devices import Camera
+from mini_hw.errors import DeviceInitError
 
 SHORT = "[[dms.phases]]\nname = 'exploration_1'\nduration_min = 1\nalpha = 0.8\ntemperature = 100\n"
 
 
-@pytest.fixture(scope="module")
-def camera_recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    d = tmp_path_factory.mktemp("cam")
-    (d / "short.toml").write_text(SHORT)
-    rc = main(["sim", "paper", "--perception", "camera", "--config", str(d / "short.toml"), "--out", str(d / "o"),
-               "--record", str(d / "cam.mcap"), "--camera-rate", "0.5", "--quiet", "--no-plot"])  # fmt: skip
+def _record(tmp: Path, *extra: str) -> Path:
+    (tmp / "short.toml").write_text(SHORT)
+    rc = main(["sim", "paper", "--config", str(tmp / "short.toml"), "--out", str(tmp / "o"),
+               "--record", str(tmp / "r.mcap"), "--quiet", "--no-plot", *extra])  # fmt: skip
     assert rc == 0
-    return d / "cam.mcap"
+    return tmp / "r.mcap"
 
 
-def _camera(path: Path, clock: SimulatedClock) -> object:
-    cfg = parse_config({"camera": {"driver": "replay", "file": str(path)}})
-    dev = cfg.devices["camera"]
-    return dev.driver_class(dev.params, clock=clock, name="camera")
+def _camera(path: Path, clock: SimulatedClock) -> Camera:
+    dev = parse_config({"camera": {"driver": "replay", "file": str(path), "loop": False}}).devices["camera"]
+    camera: Camera = dev.driver_class(dev.params, clock=clock, name="camera")
+    return camera
 
 
-def test_recorded_frames_come_back_at_their_times(camera_recording: Path) -> None:
-    detections = read_raw_topics(camera_recording, ["/perception/detections"])
-    assert len(detections) == 60 and detections[0].schema_name == "foxglove.ImageAnnotations"
-    decoded = protobuf_class(detections[-1]).FromString(detections[-1].data)
-    assert {kv.key for kv in decoded.metadata} == {"detection", "body", "body_columns"}
+def test_recorded_frames_play_back_through_the_replay_camera(tmp_path: Path) -> None:
+    rec = _record(tmp_path, "--perception", "camera", "--camera-rate", "0.5")
+    with rec.open("rb") as f:
+        summary = make_reader(f).get_summary()
+        assert summary is not None and summary.statistics is not None
+        counts = {c.topic: summary.statistics.channel_message_counts.get(i, 0) for i, c in summary.channels.items()}
+    assert counts["/camera/color"] == counts["/camera/depth"] == counts["/camera/confidence"] == 30
+    assert counts["/perception/detections"] == 60
     clock = SimulatedClock()
-    camera = _camera(camera_recording, clock)
-    with camera:  # type: ignore[attr-defined]
-        assert camera.info.color_size == (1280, 720) and camera.info.depth_size == (320, 240)  # type: ignore[attr-defined]
-        detector = UserDetector(camera, clock=clock)  # type: ignore[arg-type]
-        stamps = []
-        for t in range(0, 60, 2):
-            clock.set(float(t))
-            frame = camera.read(timeout=0)  # type: ignore[attr-defined]
-            stamps.append(frame.timestamp)
-            detector.process(frame)
-        assert stamps == [float(t) for t in range(0, 60, 2)]  # 0.5 frame per second of clock time
+    camera = _camera(rec, clock)
+    with camera:
+        assert camera.info.color_size == (1280, 720) and camera.info.depth_size == (320, 240)
+        detector = UserDetector(camera, clock=clock)
+        for _ in range(30):
+            detector.process(camera.read(timeout=5.0))
         assert detector.stats.frames == 30 and detector.stats.bad_frames == 0
-        with pytest.raises(DeviceTimeoutError):
-            camera.read(timeout=0)  # type: ignore[attr-defined]
 
 
 def test_a_recording_without_frames_fails_open_in_one_line(tmp_path: Path) -> None:
-    (tmp_path / "short.toml").write_text(SHORT)
-    assert main(["sim", "paper", "--config", str(tmp_path / "short.toml"), "--out", str(tmp_path / "o"),
-                 "--record", str(tmp_path / "r.mcap"), "--quiet", "--no-plot"]) == 0  # fmt: skip
-    with pytest.raises(DeviceInitError, match="no recorded camera frame"):
-        _camera(tmp_path / "r.mcap", SimulatedClock()).open()  # type: ignore[attr-defined]
+    with pytest.raises(DeviceInitError, match="no complete frame"):
+        _camera(_record(tmp_path), SimulatedClock()).open()
