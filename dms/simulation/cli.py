@@ -15,7 +15,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from dms.cli import _fail, _perception_params, _usage
+from dms.cli import _dms_table, _fail, _perception_params, _usage
+from dms.telemetry.session import add_arguments as add_telemetry_arguments
 
 
 def register(sub: Any) -> None:
@@ -29,6 +30,7 @@ def register(sub: Any) -> None:
     paper.add_argument("--out", metavar="DIR", default="sim-paper", help="output directory (default ./sim-paper)")
     paper.add_argument("--profile", metavar="NAME", help="simulated user profile (default: [sim] profile, 'student')")
     paper.add_argument("--user", metavar="ID", help="user id of the Q-table (default: the profile name)")
+    add_telemetry_arguments(paper, pace=True)
     paper.set_defaults(func=run_paper_cmd)
 
     users = sim_sub.add_parser("users", help="one run per user profile, each with its own Q-table")
@@ -81,6 +83,7 @@ def _run_one(args: argparse.Namespace, params: Any, sim: Any, out: Path, seed: i
         simulation = Simulation(params, sim, seed=seed, profile=profile, user_id=user_id, perception=args.perception,
                                 policies=book, trace=trace,
                                 perception_params=_perception_params(args.config, args.perception))  # fmt: skip
+        session = None
         try:
             schedule = simulation.loop.learning.schedule
             if schedule.finished:
@@ -88,10 +91,17 @@ def _run_one(args: argparse.Namespace, params: Any, sim: Any, out: Path, seed: i
                     f"user {simulation.user_id!r} in {args.db} has already run every phase "
                     "(use another --user, or a fresh --db)"
                 )
+            from dms.telemetry.session import open_session
+
+            session = open_session(args, simulation.loop, _dms_table(args.config), robot=simulation.robot,
+                                   kind="sim", seed=seed, profile=simulation.profile_name,
+                                   perception=args.perception)  # fmt: skip
             progress = _progress(args, label, schedule.total_s)
             result = simulation.run(progress=progress)
             progress.close()
         finally:
+            if session is not None:
+                session.close()
             simulation.close()
     write_outputs(result, out, perception=args.perception, plot=not args.no_plot)
     return result
@@ -127,7 +137,7 @@ def run_paper_cmd(args: argparse.Namespace) -> int:
     from dms.learning import policy_table_text
     from dms.simulation.sim import matches_paper_policy
 
-    print(policy_table_text(result.policy))
+    print(policy_table_text(result.table.learned_policy()))
     print(f"exploration  wellbeing {ex_m:6.2f} % +- {ex_s:5.2f}   (paper 67.65 +- 17.35)")
     print(f"exploitation wellbeing {ix_m:6.2f} % +- {ix_s:5.2f}   (paper 90.35 +- 5.78)")
     print(f"policy matches Figure 8: {'yes' if matches_paper_policy(result.policy) else 'no'}")
@@ -161,10 +171,10 @@ def run_users_cmd(args: argparse.Namespace) -> int:
     lines = ["# One robot, several users: a policy per user", ""]
     for r in results:
         ix_m, ix_s = r.exploitation
-        lines += [f"## User `{r.user_id}` (profile `{r.profile}`)", "", policy_markdown(r.policy), "",
+        lines += [f"## User `{r.user_id}` (profile `{r.profile}`)", "", policy_markdown(r.table.learned_policy()), "",
                   f"Exploitation wellbeing {ix_m:.2f} % (std {ix_s:.2f}).", ""]  # fmt: skip
         print(f"user {r.user_id}:")
-        print(policy_table_text(r.policy))
+        print(policy_table_text(r.table.learned_policy()))
         print(f"exploitation wellbeing {ix_m:.2f} % +- {ix_s:.2f}\n")
     differ = len({json.dumps(r.policy, sort_keys=True) for r in results}) > 1
     lines.append(f"The learned policies {'differ' if differ else 'are the same'} between users.")
