@@ -4,8 +4,15 @@ The database (stdlib :mod:`sqlite3`, WAL journal so a reader such as ``mini poli
 blocks the running robot) holds, per user id, every Q value with its visit count, and the learning
 state: which phase of the schedule the user is in, the time spent in it, and the number of
 decisions. :meth:`PolicyStore.load` fills a :class:`~dms.policy.PolicyBook` at start, so learning
-resumes after a restart where it stopped; :meth:`PolicyStore.save` writes it back in one
-transaction (call it periodically and at shutdown).
+resumes after a restart where it stopped; :meth:`PolicyStore.save_user` writes one user back in one
+transaction. The service commits after every finished decision (``synchronous=FULL``: a commit
+survives ``kill -9`` and a power cut), so at most the decision in progress is ever lost.
+
+Nothing stored is trusted: the schema and every value are checked (:mod:`dms.store_schema`) and a
+problem is one :class:`StoreError` naming the file. ``read_only=True`` opens an existing file
+without creating or changing anything (``mini policy show``). A write that finds the database
+locked by another program raises :class:`StoreBusyError` after ``busy_timeout_s``, so the caller
+can retry later instead of stopping.
 """
 
 from __future__ import annotations
@@ -13,31 +20,24 @@ from __future__ import annotations
 import sqlite3
 from pathlib import Path
 from types import TracebackType
+from urllib.parse import quote
 
 from dms.learning import QTable
 from dms.params import DmsParams
 from dms.policy import PolicyBook, Schedule, UserLearning
+from dms.store_schema import (
+    SCHEMA,
+    SCHEMA_VERSION,
+    SchemaProblem,
+    check_schema,
+    checked_count,
+    checked_real,
+    checked_text,
+    checked_version,
+    existing_tables,
+)
 
-SCHEMA_VERSION = 1
-
-_SCHEMA = """
-CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
-CREATE TABLE IF NOT EXISTS q_values (
-    user_id TEXT NOT NULL,
-    motivation TEXT NOT NULL,
-    position TEXT NOT NULL,
-    action TEXT NOT NULL,
-    q REAL NOT NULL,
-    visits INTEGER NOT NULL DEFAULT 0,
-    PRIMARY KEY (user_id, motivation, position, action)
-);
-CREATE TABLE IF NOT EXISTS learning_state (
-    user_id TEXT PRIMARY KEY,
-    phase TEXT NOT NULL,
-    phase_elapsed_s REAL NOT NULL,
-    decisions INTEGER NOT NULL
-);
-"""
+__all__ = ["SCHEMA_VERSION", "PolicyStore", "StoreBusyError", "StoreError"]
 
 
 class StoreError(ValueError):
@@ -49,58 +49,115 @@ class StoreError(ValueError):
         super().__init__(f"{path}: {message}")
 
 
+class StoreBusyError(StoreError):
+    """Another program holds the database's write lock; try again later."""
+
+
+def _is_busy(exc: sqlite3.Error) -> bool:
+    code = getattr(exc, "sqlite_errorcode", None)
+    return code in (sqlite3.SQLITE_BUSY, sqlite3.SQLITE_LOCKED) or "locked" in str(exc) or "busy" in str(exc)
+
+
 class PolicyStore:
     """One SQLite file of per-user Q-tables and learning state."""
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, *, read_only: bool = False, busy_timeout_s: float = 0.2) -> None:
         self.path = str(path)
+        self.read_only = read_only
+        self.journal_mode = "unknown"
         try:
-            self._db = sqlite3.connect(self.path)
-            mode = self._db.execute("PRAGMA journal_mode=WAL").fetchone()
-            self._db.execute("PRAGMA synchronous=NORMAL")
-            self._db.executescript(_SCHEMA)
-            row = self._db.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
-            if row is None:
-                with self._db:
-                    self._db.execute("INSERT INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
-            elif int(row[0]) > SCHEMA_VERSION:
-                raise StoreError(self.path, f"schema version {row[0]} is newer than this software's {SCHEMA_VERSION}")
-        except sqlite3.DatabaseError as exc:
+            if read_only:
+                if not Path(self.path).is_file():
+                    raise StoreError(self.path, "no such database")
+                uri = f"file:{quote(str(Path(self.path).resolve()))}?mode=ro"
+                self._db = sqlite3.connect(uri, uri=True, timeout=busy_timeout_s)
+            else:
+                self._db = sqlite3.connect(self.path, timeout=busy_timeout_s)
+        except sqlite3.Error as exc:
+            raise StoreError(self.path, f"cannot open the database: {exc}") from None
+        try:
+            self._prepare()
+        except SchemaProblem as exc:
+            self._db.close()
+            raise StoreError(self.path, str(exc)) from None
+        except sqlite3.Error as exc:
+            self._db.close()
+            if _is_busy(exc):
+                raise StoreBusyError(self.path, f"the database is locked by another program: {exc}") from None
             raise StoreError(self.path, f"not a usable SQLite database: {exc}") from None
+        except BaseException:
+            self._db.close()
+            raise
+
+    def _prepare(self) -> None:
+        db = self._db
+        if self.read_only:
+            mode = db.execute("PRAGMA journal_mode").fetchone()
+            check_schema(db, require_all=bool(existing_tables(db)))
+        else:
+            check_schema(db, require_all=False)  # before creating anything: never "fix" a foreign file
+            mode = db.execute("PRAGMA journal_mode=WAL").fetchone()
+            db.execute("PRAGMA synchronous=FULL")
+            db.executescript(SCHEMA)
         self.journal_mode = str(mode[0]) if mode else "unknown"
+        if "meta" not in existing_tables(db):
+            return
+        row = db.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
+        if row is None:
+            if not self.read_only:
+                with db:
+                    db.execute("INSERT INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
+        elif checked_version(row[0]) > SCHEMA_VERSION:
+            raise SchemaProblem(f"schema version {row[0]} is newer than this software's {SCHEMA_VERSION}")
 
     # -- reading ---------------------------------------------------------------------------------
+    def _query(self, sql: str, args: tuple[object, ...] = ()) -> list[tuple[object, ...]]:
+        if not {"q_values", "learning_state"} <= existing_tables(self._db):
+            return []  # a read-only open of an empty file: nothing stored yet
+        try:
+            return self._db.execute(sql, args).fetchall()
+        except sqlite3.Error as exc:
+            raise StoreError(self.path, f"cannot read: {exc}") from None
+
     def users(self) -> list[str]:
-        rows = self._db.execute(
-            "SELECT user_id FROM learning_state UNION SELECT DISTINCT user_id FROM q_values ORDER BY 1"
-        ).fetchall()
-        return [r[0] for r in rows]
+        rows = self._query("SELECT user_id FROM learning_state UNION SELECT DISTINCT user_id FROM q_values ORDER BY 1")
+        return [str(r[0]) for r in rows]
 
     def load_user(self, book: PolicyBook, user_id: str) -> UserLearning:
         """Replace ``book``'s entry for ``user_id`` with the stored one (fresh if none stored)."""
+        try:
+            return self._load_user(book, user_id)
+        except SchemaProblem as exc:
+            raise StoreError(self.path, f"user {user_id!r}: {exc}") from None
+
+    def _load_user(self, book: PolicyBook, user_id: str) -> UserLearning:
         params = book.params
         table = QTable(params.motivations, params.learning)
-        for m, p, a, q, n in self._db.execute(
+        rows = self._query(
             "SELECT motivation, position, action, q, visits FROM q_values WHERE user_id = ?", (user_id,)
-        ):
+        )
+        for m, p, a, q, n in rows:
+            where = f"table 'q_values' row ({m!r}, {p!r}, {a!r})"
+            value = checked_real(f"{where}: q", q)
+            visits = checked_count(f"{where}: visits", n)
             try:
-                table.set(m, p, a, float(q), int(n))
+                table.set(checked_text(f"{where}: motivation", m), checked_text(f"{where}: position", p),
+                          checked_text(f"{where}: action", a), value, visits)  # fmt: skip
             except (KeyError, ValueError) as exc:
-                raise StoreError(
-                    self.path, f"user {user_id!r}: stored Q({m}, {p}, {a}) does not fit the configured model ({exc})"
-                ) from None
+                raise SchemaProblem(f"stored Q({m}, {p}, {a}) does not fit the configured model ({exc})") from None
         schedule = Schedule(tuple(params.phases))
         decisions = 0
-        row = self._db.execute(
+        state = self._query(
             "SELECT phase, phase_elapsed_s, decisions FROM learning_state WHERE user_id = ?", (user_id,)
-        ).fetchone()
-        if row is not None:
+        )
+        if state:
+            phase, elapsed, count = state[0]
             try:
-                schedule.seek(row[0])
+                schedule.seek(checked_text("table 'learning_state': phase", phase))
             except KeyError as exc:
-                raise StoreError(self.path, f"user {user_id!r}: {exc.args[0]}") from None
-            schedule.elapsed_s = float(row[1])
-            decisions = int(row[2])
+                raise SchemaProblem(exc.args[0]) from None
+            schedule.elapsed_s = checked_real("table 'learning_state': phase_elapsed_s", elapsed, minimum=0.0)
+            decisions = checked_count("table 'learning_state': decisions", count)
         learning = UserLearning(user_id, table, schedule, decisions)
         book.users[user_id] = learning
         return learning
@@ -122,26 +179,40 @@ class PolicyStore:
         self.save_users([learning])
 
     def save_users(self, users: list[UserLearning]) -> None:
-        with self._db:
-            for learning in users:
-                self._db.executemany(
-                    "INSERT INTO q_values VALUES (?, ?, ?, ?, ?, ?) "
-                    "ON CONFLICT(user_id, motivation, position, action) DO UPDATE SET q = excluded.q, "
-                    "visits = excluded.visits",
-                    [(learning.user_id, m, p, a, q, n) for m, p, a, q, n in learning.table.items()],
-                )
-                self._db.execute(
-                    "INSERT INTO learning_state VALUES (?, ?, ?, ?) ON CONFLICT(user_id) DO UPDATE SET "
-                    "phase = excluded.phase, phase_elapsed_s = excluded.phase_elapsed_s, "
-                    "decisions = excluded.decisions",
-                    (learning.user_id, learning.schedule.phase.name, learning.schedule.elapsed_s, learning.decisions),
-                )
+        """Write ``users`` in one transaction; :class:`StoreBusyError` when another program holds
+        the write lock longer than ``busy_timeout_s`` (nothing was written: try again)."""
+        if self.read_only:
+            raise StoreError(self.path, "opened read-only")
+        try:
+            with self._db:
+                for learning in users:
+                    self._write(learning)
+        except sqlite3.Error as exc:
+            if _is_busy(exc):
+                raise StoreBusyError(self.path, f"the database is locked by another program: {exc}") from None
+            raise StoreError(self.path, f"cannot write: {exc}") from None
+
+    def _write(self, learning: UserLearning) -> None:
+        self._db.executemany(
+            "INSERT INTO q_values VALUES (?, ?, ?, ?, ?, ?) "
+            "ON CONFLICT(user_id, motivation, position, action) DO UPDATE SET q = excluded.q, "
+            "visits = excluded.visits",
+            [(learning.user_id, m, p, a, q, n) for m, p, a, q, n in learning.table.items()],
+        )
+        self._db.execute(
+            "INSERT INTO learning_state VALUES (?, ?, ?, ?) ON CONFLICT(user_id) DO UPDATE SET "
+            "phase = excluded.phase, phase_elapsed_s = excluded.phase_elapsed_s, "
+            "decisions = excluded.decisions",
+            (learning.user_id, learning.schedule.phase.name, learning.schedule.elapsed_s, learning.decisions),
+        )
 
     def save(self, book: PolicyBook) -> None:
         """Write every user of ``book`` in one transaction."""
         self.save_users(list(book))
 
     def delete_user(self, user_id: str) -> None:
+        if self.read_only:
+            raise StoreError(self.path, "opened read-only")
         with self._db:
             self._db.execute("DELETE FROM q_values WHERE user_id = ?", (user_id,))
             self._db.execute("DELETE FROM learning_state WHERE user_id = ?", (user_id,))

@@ -9,11 +9,33 @@ failures are :class:`DeviceInitError`; a port that fails while in use is closed 
 from __future__ import annotations
 
 import contextlib
+import os
 import threading
+from pathlib import Path
 
 import serial
 
-from mini_hw.errors import DeviceDisconnectedError, DeviceInitError
+from mini_hw.errors import DeviceBusyError, DeviceDisconnectedError, DeviceInitError
+
+
+def port_holders(path: str) -> list[str]:
+    """``pid N (command)`` of every other process with ``path`` open (Linux ``/proc``; best effort)."""
+    try:
+        target = os.path.realpath(path)
+        procs = list(Path("/proc").iterdir())
+    except OSError:
+        return []
+    holders = []
+    for proc in procs:
+        if not proc.name.isdigit() or int(proc.name) == os.getpid():
+            continue
+        try:
+            if any(os.path.realpath(fd) == target for fd in (proc / "fd").iterdir()):
+                cmd = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace").strip()
+                holders.append(f"pid {proc.name} ({cmd[:80]})")
+        except OSError:
+            continue
+    return holders
 
 
 class SerialPort:
@@ -41,11 +63,21 @@ class SerialPort:
         """Open the port (once) with an empty input buffer; :class:`DeviceInitError` on failure."""
         if self.port is not None:
             return self.port
+        # A device path is locked (flock) so a second robot process cannot share it; URL handlers
+        # (loop://, socket://...) have nothing to lock.
+        exclusive = True if "://" not in self.url else None
         try:
             port = serial.serial_for_url(
-                self.url, baudrate=self.baudrate, timeout=self.timeout_s, write_timeout=self.write_timeout_s
+                self.url, baudrate=self.baudrate, timeout=self.timeout_s, write_timeout=self.write_timeout_s,
+                exclusive=exclusive,
             )
-        except (serial.SerialException, OSError, ValueError) as exc:
+        except serial.SerialException as exc:
+            if "exclusively lock" in str(exc):
+                holders = ", ".join(port_holders(self.url)) or "another process"
+                message = f"{self._prefix}serial port {self.url!r} is in use by {holders}"
+                raise DeviceBusyError(self.device, message) from exc
+            raise DeviceInitError(self.device, f"{self._prefix}cannot open serial port {self.url!r}: {exc}") from exc
+        except (OSError, ValueError) as exc:
             raise DeviceInitError(self.device, f"{self._prefix}cannot open serial port {self.url!r}: {exc}") from exc
         self.port = port
         with contextlib.suppress(serial.SerialException, OSError):

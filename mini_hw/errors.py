@@ -93,3 +93,7 @@ class ConfigError(HalError, ValueError):
 
     def __str__(self) -> str:
         return f"{self.location}: {self.message}"
+
+
+class DeviceBusyError(DeviceInitError):
+    """The device is held by another program (a serial port locked by another service)."""

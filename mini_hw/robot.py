@@ -11,9 +11,10 @@ from mini_hw.clock import Clock, MonotonicClock
 from mini_hw.config import RobotConfig, load_config
 from mini_hw.device import Device, DeviceHealth
 from mini_hw.devices import DEVICE_KINDS, Camera, Eyes, Leds, Servos, Speaker, Tablet, TouchSensors, VoiceActivity
-from mini_hw.errors import HalError
+from mini_hw.errors import DeviceBusyError, DeviceInitError, HalError
 from mini_hw.events import FaultEvent
 from mini_hw.resources import Resource, build_device, build_resources
+from mini_hw.revival import DeviceReviver
 
 
 class Robot:
@@ -24,6 +25,13 @@ class Robot:
     every device, and if one fails closes those already open before re-raising; ``close()`` first
     sends the servos to their rest pose and turns their torque off, then closes every device and
     after them the resources; it is idempotent and never stops half-way.
+
+    ``open(degraded=True)`` is how the service starts: a device (or the resource it needs) that
+    fails to open does not keep the robot from starting; the device is left closed (its methods
+    raise :class:`DeviceClosedError`, which the decision loop absorbs), reported once, shown in
+    :meth:`health` and retried in the background by a :class:`~mini_hw.revival.DeviceReviver`
+    (its resource first) until it opens. A device held by another program
+    (:class:`DeviceBusyError`) still fails the start: that is a second robot, not a fault.
     """
 
     camera: Camera
@@ -59,6 +67,7 @@ class Robot:
         self.config = config
         self._open = False
         self.rest_timeout_s = 5.0
+        self.reviver = DeviceReviver(clock)
 
     @classmethod
     def from_config(cls, config: str | Path | RobotConfig | None = None, *, clock: Clock | None = None) -> Robot:
@@ -73,31 +82,60 @@ class Robot:
     def is_open(self) -> bool:
         return self._open
 
-    def open(self) -> None:
-        """Open every device; on failure close the ones already opened and re-raise."""
+    def open(self, *, degraded: bool = False) -> None:
+        """Open the resources, then every device; on failure close what was opened and re-raise
+        (with ``degraded``, a device that fails to open is retried in the background instead)."""
         if self._open:
             return
         opened: list[Device | Resource] = []
-        parts: list[Device | Resource] = [*self.resources.values(), *self.devices.values()]
+        failed: dict[int, HalError] = {}
         try:
-            for part in parts:
-                part.open()
-                opened.append(part)
+            for resource in self.resources.values():
+                try:
+                    resource.open()
+                except DeviceInitError as exc:
+                    if not degraded or isinstance(exc, DeviceBusyError):
+                        raise
+                    failed[id(resource)] = exc  # its devices are retried, the resource with them
+                    continue
+                opened.append(resource)
+            for kind, device in self.devices.items():
+                needs = getattr(device, "resource", None)
+                needs = needs if isinstance(needs, Resource) else None
+                try:
+                    device.open()
+                except DeviceInitError as exc:
+                    if not degraded or isinstance(exc, DeviceBusyError):
+                        raise
+                    self.reviver.add(kind, device, failed.get(id(needs), exc), needs=needs)
+                    continue
+                opened.append(device)
         except BaseException:
+            self.reviver.stop()
             for part in reversed(opened):
                 with contextlib.suppress(HalError):
                     part.close()
             raise
         self._open = True
+        self.reviver.start()
 
-    def close(self) -> None:
-        """Rest pose, torque off, close everything. Errors are collected and the first re-raised
-        after every device had its chance to close."""
+    @property
+    def unavailable(self) -> dict[str, HalError]:
+        """The devices that failed to open and are being retried, with their last error."""
+        return {kind: entry.error for kind, entry in self.reviver.unavailable().items()}
+
+    def close(self, *, rest: bool = True) -> None:
+        """Rest pose (unless ``rest`` is False: the caller did it), torque off, close everything.
+        Errors are collected and the first re-raised after every device had its chance to close."""
         if not self._open:
             return
+        self.reviver.stop()
         errors: list[BaseException] = []
         try:
-            self._rest_servos()
+            if rest:
+                self._rest_servos()
+            elif self.servos.is_open:
+                self.servos.set_torque(False)
         except HalError as exc:
             errors.append(exc)
         parts: list[Device | Resource] = [*self.devices.values(), *self.resources.values()]
@@ -123,7 +161,14 @@ class Robot:
     def health(self) -> dict[str, DeviceHealth]:
         """Each device's health, without raising."""
         report: dict[str, DeviceHealth] = {}
+        unavailable = self.reviver.unavailable()
         for kind, device in self.devices.items():
+            entry = unavailable.get(kind)
+            if entry is not None:
+                report[kind] = DeviceHealth(
+                    False, f"unavailable since start, retrying (next in {entry.backoff_s:g} s): {entry.error}"
+                )
+                continue
             try:
                 report[kind] = device.health()
             except HalError as exc:
@@ -132,7 +177,7 @@ class Robot:
 
     def poll_faults(self) -> list[FaultEvent]:
         """Fault events of every device since the last poll, in time order."""
-        events: list[FaultEvent] = []
+        events: list[FaultEvent] = self.reviver.events.drain()
         for device in self.devices.values():
             events.extend(device.poll_faults())
         return sorted(events, key=lambda e: e.timestamp)

@@ -1,0 +1,172 @@
+"""``mini run``: the robot's service process, and ``mini service install``: its systemd unit.
+
+``mini run [--config FILE] [--db FILE] [--user ID] [--seed N] [--log-level L]`` opens the robot of
+the config (a device that fails to open is retried in the background), takes the database's lock,
+resumes the stored learning and runs the decision loop until SIGTERM, SIGINT or SIGHUP, then takes
+the safe stop (:mod:`dms.service.stop`). Exit 0 after a requested stop, 1 after an error (one log
+line names it), 2 for a usage or config mistake. ``mini dms run`` is the same command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import random
+import sys
+from pathlib import Path
+from typing import Any
+
+from dms.service.logs import LEVELS
+from mini_hw.cli.argtypes import non_negative_float
+
+log = logging.getLogger("mini.run")
+
+EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
+
+
+def add_run_arguments(p: argparse.ArgumentParser) -> None:
+    """The arguments of ``mini run`` (and ``mini dms run``)."""
+    p.add_argument("--config", metavar="FILE", help="robot config (default: every device a fake)")
+    p.add_argument("--db", metavar="FILE", default="mini-dms.sqlite",
+                   help="learning database (default ./mini-dms.sqlite)")  # fmt: skip
+    p.add_argument("--user", metavar="ID", default="default", help="user id whose Q-table is used (default 'default')")
+    p.add_argument("--seed", type=int, help="seed of the action selection (default: random)")
+    p.add_argument("--duration", type=non_negative_float, metavar="S", help="stop after S seconds (default: until a signal)")
+    p.add_argument("--save-every", type=non_negative_float, default=10.0, metavar="S",
+                   help="also save the phase time every S s (every decision is saved when it ends)")  # fmt: skip
+    p.add_argument("--log-level", choices=LEVELS, default="info", help="log level on stderr (default info)")
+    p.add_argument("--verbose", action="store_true", help="print every change of action on stdout")
+    p.set_defaults(func=run_cmd)
+
+
+def register(sub: Any) -> None:
+    run = sub.add_parser("run", help="run the robot as a service (systemd-ready; stops safely on any signal)")
+    add_run_arguments(run)
+    service = sub.add_parser("service", help="install the robot's systemd unit")
+    service_sub = service.add_subparsers(dest="service_command", metavar="ACTION")
+    service.set_defaults(func=lambda args: (service.print_help(sys.stderr), EXIT_USAGE)[1])
+    install = service_sub.add_parser("install", help="write deploy/mini.service and the udev rules into place")
+    install.add_argument("--unit-dir", default="/etc/systemd/system", help="where the unit goes")
+    install.add_argument("--udev-dir", default="/etc/udev/rules.d", help="where the udev rules go")
+    install.add_argument("--dry-run", action="store_true", help="print what would be written, write nothing")
+    install.set_defaults(func=install_cmd)
+
+
+def _fail(message: str, code: int = EXIT_USAGE) -> int:
+    print(f"mini: {message}", file=sys.stderr)
+    return code
+
+
+def run_cmd(args: argparse.Namespace) -> int:
+    from dms.service.logs import setup_logging, teardown_logging
+    from mini_hw.clock import MonotonicClock
+
+    if args.duration is not None and not args.duration >= 0:
+        return _fail(f"--duration must be >= 0, got {args.duration}")
+    if not args.save_every > 0 or args.save_every == float("inf"):
+        return _fail(f"--save-every must be a finite number > 0, got {args.save_every}")
+    clock = MonotonicClock()
+    handler = setup_logging(clock, args.log_level)
+    try:
+        return _run(args, clock)
+    finally:
+        teardown_logging(handler)
+
+
+def _run(args: argparse.Namespace, clock: Any) -> int:
+    from dms.params import DmsParams
+    from dms.policy import PolicyBook
+    from dms.service.locks import AlreadyRunningError, ServiceLock
+    from dms.service.stop import StopRequest
+    from dms.store import PolicyStore, StoreError
+    from mini_hw.config import load_config
+    from mini_hw.errors import ConfigError
+    from mini_hw.robot import Robot
+
+    stop = StopRequest()
+    restore = stop.install()  # from the first moment: a signal during start still ends safely
+    try:
+        try:
+            cfg = load_config(args.config)
+            params = cfg.section("dms", DmsParams)
+            robot = Robot.from_config(cfg, clock=clock)
+        except (ConfigError, ValueError) as exc:
+            return _fail(f"config error: {exc}")
+        lock = ServiceLock(args.db)
+        try:
+            lock.acquire()
+        except AlreadyRunningError as exc:
+            return _fail(str(exc), EXIT_FAILURE)
+        try:
+            try:
+                store = PolicyStore(args.db)
+                book = PolicyBook(params)
+                store.load(book)
+                book.get(args.user)
+            except (StoreError, ValueError) as exc:
+                return _fail(str(exc), EXIT_FAILURE)
+            try:
+                return _serve(args, robot, params, store, book, stop)
+            finally:
+                store.close()
+        finally:
+            lock.release()
+    finally:
+        restore()
+
+
+def _serve(args: argparse.Namespace, robot: Any, params: Any, store: Any, book: Any, stop: Any) -> int:
+    from dms.cli import _perception_params
+    from dms.service.keeper import LearningKeeper
+    from dms.service.notify import Notifier
+    from dms.service.runner import RobotService
+    from dms.service.stop import safe_stop
+    from dms.sources import make_position_source
+    from mini_hw.errors import DeviceInitError
+
+    try:
+        robot.open(degraded=True)
+    except DeviceInitError as exc:  # a device held by another program: a second robot, refuse
+        return _fail(str(exc), EXIT_FAILURE)
+    notifier = Notifier()
+    last: list[str | None] = [None]
+
+    def show(tick: Any) -> None:
+        if args.verbose and tick.action != last[0]:
+            last[0] = tick.action
+            print(f"{tick.t:10.1f}  {tick.dominant or 'none':8} {tick.position.value:12} -> {tick.action or 'none'}",
+                  flush=True)  # fmt: skip
+
+    service = None
+    error: BaseException | None = None
+    try:
+        source = make_position_source("camera", robot, None, robot.clock, confirm_s=params.confirm_s,
+                                      perception_params=_perception_params(args.config, "camera"))  # fmt: skip
+        keeper = LearningKeeper(store, book, robot.clock, save_every_s=args.save_every)
+        service = RobotService(robot, source, params, keeper, book, user_id=args.user, stop=stop, notifier=notifier,
+                              rng=random.Random(args.seed), on_tick=show)  # fmt: skip
+        service.run(args.duration)
+    except Exception as exc:  # noqa: BLE001 - every error takes the safe stop, then exits nonzero
+        error = exc
+        log.error("stopping after an error: %s: %s", type(exc).__name__, exc)
+        log.debug("the error's traceback", exc_info=True)
+    finally:
+        problems = service.shutdown(error) if service is not None else safe_stop(robot, stop)
+        notifier.close()
+    if error is not None:
+        return EXIT_FAILURE
+    learning = book.get(args.user)
+    print(f"user {learning.user_id}: phase {learning.schedule.phase.name}, {learning.decisions} decisions; "
+          f"saved to {args.db}", flush=True)  # fmt: skip
+    return EXIT_FAILURE if any("not saved" in p for p in problems) else EXIT_OK
+
+
+def install_cmd(args: argparse.Namespace) -> int:
+    from dms.service.install import install
+
+    try:
+        for line in install(Path(args.unit_dir), Path(args.udev_dir), dry_run=args.dry_run):
+            print(line)
+    except OSError as exc:
+        return _fail(f"cannot install: {exc}", EXIT_FAILURE)
+    return EXIT_OK

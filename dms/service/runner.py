@@ -1,0 +1,162 @@
+"""The decision loop as a supervised service: paced ticks, watchdog, faults in the log, safe stop.
+
+:class:`RobotService` owns one :class:`~dms.loop.DmsLoop` on an opened robot. Each tick it runs the
+loop, commits the learning of a finished decision (:class:`~dms.service.keeper.LearningKeeper`),
+pings systemd's watchdog, and logs the robot's fault and recovery events once each. Between ticks
+it waits in short slices on the robot's clock so a stop request is seen at once. A tick that
+starts more than one period late counts the periods it missed (:attr:`ServiceStats.ticks_missed`)
+and pacing restarts from now instead of bursting to catch up. :meth:`shutdown` is the one way out.
+"""
+
+from __future__ import annotations
+
+import logging
+import random
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from dms.loop import Decision, DmsLoop, Tick
+from dms.params import DmsParams
+from dms.policy import PolicyBook
+from dms.service.keeper import LearningKeeper
+from dms.service.notify import Notifier
+from dms.service.stop import StopRequest, safe_stop
+from dms.user_position import UserPositionSource
+from mini_hw.robot import Robot
+
+log = logging.getLogger(__name__)
+
+WAIT_SLICE_S = 0.05
+"""Longest single wait between ticks: how soon a stop request is acted on."""
+
+
+@dataclass
+class ServiceStats:
+    """What the service did, for its last log line and the soak's report."""
+
+    ticks: int = 0
+    ticks_missed: int = 0
+    decisions: int = 0
+    faults_reported: int = 0
+    recoveries_reported: int = 0
+    watchdog_pings: int = 0
+
+
+class RobotService:
+    """The robot's decision loop run until stopped, with every way out through the safe stop."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        source: UserPositionSource,
+        params: DmsParams,
+        keeper: LearningKeeper,
+        book: PolicyBook,
+        *,
+        user_id: str,
+        stop: StopRequest,
+        notifier: Notifier | None = None,
+        rng: random.Random | None = None,
+        on_tick: Callable[[Tick], None] | None = None,
+    ) -> None:
+        self.robot = robot
+        self.clock = robot.clock
+        self.params = params
+        self.keeper = keeper
+        self.stop = stop
+        self.notifier = notifier if notifier is not None else Notifier(environ={})
+        self.on_tick = on_tick
+        self.stats = ServiceStats()
+        self.loop = DmsLoop(robot, source, params, policies=book, user_id=user_id, rng=rng,
+                            on_decision=self._on_decision)  # fmt: skip
+        interval = self.notifier.watchdog_interval_s()
+        self._watchdog_every = min(interval, 1.0) if interval is not None else None
+        self._last_ping = -float("inf")
+
+    def _on_decision(self, decision: Decision) -> None:
+        self.stats.decisions += 1
+        self.keeper.mark(decision.user_id)
+
+    def run(self, duration_s: float | None = None) -> None:
+        """Tick at ``tick_s`` until a stop is requested (or ``duration_s`` of clock time passed)."""
+        clock, period = self.clock, self.params.tick_s
+        start = clock.now()
+        next_tick = start
+        self.notifier.ready(self._status())
+        unavailable = self.robot.unavailable
+        log.info("running: user %s, phase %s, %d devices%s", self.loop.user_id, self.loop.phase.name,
+                 len(self.robot.devices),
+                 f", unavailable: {', '.join(unavailable)}" if unavailable else "")  # fmt: skip
+        while not self.stop.requested:
+            now = clock.now()
+            if duration_s is not None and now - start >= duration_s:
+                break
+            late = now - next_tick
+            if late > period:
+                self.stats.ticks_missed += int(late // period)
+                next_tick = now
+            record = self.loop.tick()
+            self.stats.ticks += 1
+            if self.on_tick is not None:
+                self.on_tick(record)
+            self.keeper.flush()
+            self._report_faults()
+            self._ping(clock.now())
+            next_tick += period
+            self._wait_until(next_tick)
+
+    def _wait_until(self, t: float) -> None:
+        clock = self.clock
+        while not self.stop.requested:
+            left = t - clock.now()
+            if left <= 0:
+                return
+            clock.sleep(min(WAIT_SLICE_S, left))
+
+    def _ping(self, now: float) -> None:
+        if self._watchdog_every is not None and now - self._last_ping >= self._watchdog_every:
+            self._last_ping = now
+            if self.notifier.watchdog():
+                self.stats.watchdog_pings += 1
+
+    def _report_faults(self) -> None:
+        events = self.robot.poll_faults()
+        for event in events:
+            if event.recovered:
+                self.stats.recoveries_reported += 1
+                log.warning("%s recovered", event.device)
+            else:
+                self.stats.faults_reported += 1
+                log.warning("%s fault: %s", event.device, event.error)
+        if events:
+            self.notifier.status(self._status())
+
+    def _status(self) -> str:
+        unavailable = self.robot.unavailable
+        health = self.robot.health()
+        bad = sorted(set(unavailable) | {k for k, h in health.items() if not h.ok})
+        return "running" + (f"; unhealthy: {', '.join(bad)}" if bad else "")
+
+    def shutdown(self, error: BaseException | None = None) -> list[str]:
+        """The safe stop: end the behaviour, save the learning, rest the robot. Never raises a
+        device or database error; returns the problems met."""
+        self.notifier.stopping("stopping" if error is None else f"stopping after an error: {error}")
+        problems: list[str] = []
+        try:
+            self.loop.sync()
+            self.loop.stop()
+        except Exception as exc:  # noqa: BLE001 - the rest of the stop must still happen
+            problems.append(f"ending the behaviour: {exc}")
+            log.error("safe stop: ending the behaviour failed: %s", exc)
+        try:
+            if not self.keeper.final():
+                problems.append("learning not saved (database busy)")
+        except Exception as exc:  # noqa: BLE001
+            problems.append(f"saving the learning: {exc}")
+            log.error("safe stop: saving the learning failed: %s", exc)
+        problems += safe_stop(self.robot, self.stop)
+        s = self.stats
+        log.info("stopped: %d ticks (%d missed), %d decisions, %d faults and %d recoveries reported, "
+                 "%d commits (%d busy retries)", s.ticks, s.ticks_missed, s.decisions, s.faults_reported,
+                 s.recoveries_reported, self.keeper.commits, self.keeper.busy_retries)  # fmt: skip
+        return problems

@@ -1,0 +1,91 @@
+"""What a learning database must contain, checked rather than trusted.
+
+The database is a file on the robot that anything may have touched (another program, a copy from
+another robot, a disk that filled up, a hand edit). :func:`check_schema` compares every table's
+columns with the ones this software writes; the ``checked_*`` functions turn one stored value into
+the Python value it must be, or raise :class:`SchemaProblem` with what was wrong. The store wraps
+each problem into one :class:`~dms.store.StoreError` naming the file, the table and the row.
+"""
+
+from __future__ import annotations
+
+import math
+import sqlite3
+
+SCHEMA_VERSION = 1
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS q_values (
+    user_id TEXT NOT NULL,
+    motivation TEXT NOT NULL,
+    position TEXT NOT NULL,
+    action TEXT NOT NULL,
+    q REAL NOT NULL,
+    visits INTEGER NOT NULL DEFAULT 0,
+    PRIMARY KEY (user_id, motivation, position, action)
+);
+CREATE TABLE IF NOT EXISTS learning_state (
+    user_id TEXT PRIMARY KEY,
+    phase TEXT NOT NULL,
+    phase_elapsed_s REAL NOT NULL,
+    decisions INTEGER NOT NULL
+);
+"""
+
+COLUMNS: dict[str, tuple[str, ...]] = {
+    "meta": ("key", "value"),
+    "q_values": ("user_id", "motivation", "position", "action", "q", "visits"),
+    "learning_state": ("user_id", "phase", "phase_elapsed_s", "decisions"),
+}
+
+
+class SchemaProblem(ValueError):
+    """One thing wrong with the database's structure or one stored value."""
+
+
+def existing_tables(db: sqlite3.Connection) -> set[str]:
+    return {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+
+
+def check_schema(db: sqlite3.Connection, *, require_all: bool) -> None:
+    """Every table of ours that exists has exactly our columns (and all exist, if ``require_all``)."""
+    tables = existing_tables(db)
+    for table, expected in COLUMNS.items():
+        if table not in tables:
+            if require_all:
+                raise SchemaProblem(f"table {table!r} is missing (not a learning database of mini)")
+            continue
+        columns = tuple(r[1] for r in db.execute(f"PRAGMA table_info({table})"))
+        if columns != expected:
+            raise SchemaProblem(
+                f"table {table!r} has columns ({', '.join(columns)}), expected ({', '.join(expected)})"
+            )
+
+
+def checked_version(value: object) -> int:
+    if isinstance(value, str) and value.isascii() and value.isdigit():
+        return int(value)
+    raise SchemaProblem(f"table 'meta': schema_version {value!r} is not a whole number")
+
+
+def checked_text(what: str, value: object) -> str:
+    if isinstance(value, str) and value:
+        return value
+    raise SchemaProblem(f"{what} must be a non-empty text, got {value!r}")
+
+
+def checked_count(what: str, value: object) -> int:
+    """A whole number >= 0 (SQLite stores whatever it is given: a text, a real, a blob...)."""
+    if isinstance(value, int) and not isinstance(value, bool) and value >= 0:
+        return value
+    raise SchemaProblem(f"{what} must be a whole number >= 0, got {value!r}")
+
+
+def checked_real(what: str, value: object, *, minimum: float | None = None) -> float:
+    """A finite number (and >= ``minimum``)."""
+    if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
+        if minimum is None or value >= minimum:
+            return float(value)
+        raise SchemaProblem(f"{what} must be >= {minimum:g}, got {value!r}")
+    raise SchemaProblem(f"{what} must be a finite number, got {value!r}")
