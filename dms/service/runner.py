@@ -80,8 +80,8 @@ class RobotService:
     def run(self, duration_s: float | None = None) -> None:
         """Tick at ``tick_s`` until a stop is requested (or ``duration_s`` of clock time passed)."""
         clock, period = self.clock, self.params.tick_s
-        start = clock.now()
-        next_tick = start
+        start: float | None = None  # the first tick's time: the loop counts its time from there
+        next_tick = clock.now()
         self.notifier.ready(self._status())
         unavailable = self.robot.unavailable
         log.info("running: user %s, phase %s, %d devices%s", self.loop.user_id, self.loop.phase.name,
@@ -89,13 +89,14 @@ class RobotService:
                  f", unavailable: {', '.join(unavailable)}" if unavailable else "")  # fmt: skip
         while not self.stop.requested:
             now = clock.now()
-            if duration_s is not None and now - start >= duration_s:
+            if duration_s is not None and start is not None and now - start >= duration_s:
                 break
             late = now - next_tick
             if late > period:
                 self.stats.ticks_missed += int(late // period)
                 next_tick = now
             record = self.loop.tick()
+            start = record.t if start is None else start
             self.stats.ticks += 1
             if self.on_tick is not None:
                 self.on_tick(record)

@@ -14,6 +14,7 @@ device, and pushed to both devices' fault queues.
 from __future__ import annotations
 
 import contextlib
+import socket
 import threading
 from collections.abc import Callable
 from typing import Any
@@ -125,6 +126,9 @@ class BodyBoardLink(Resource):
         kwargs: dict[str, Any] = {"interface": self.params.interface, "channel": self.params.channel}
         if self.params.bitrate is not None:
             kwargs["bitrate"] = self.params.bitrate
+        if self.params.host is not None and self.params.port is not None:
+            kwargs.update(host=self.params.host, port=self.params.port)
+            self._probe_server()
         try:
             self._bus = can.Bus(**kwargs)
         except (can.CanError, OSError, ValueError, ImportError) as exc:
@@ -159,6 +163,15 @@ class BodyBoardLink(Resource):
                 f"no heartbeat from the body board on {self.where} within {self.params.open_timeout_s:g} s: "
                 f"is it powered, wired and at the bus bit rate?{detail}",
             )
+
+    def _probe_server(self) -> None:
+        """Fail fast when a network bus's server is down: python-can's socketcand client retries
+        a refused connection in a busy loop for 10 s."""
+        address = (str(self.params.host), int(self.params.port or 0))
+        try:
+            socket.create_connection(address, timeout=self.params.open_timeout_s).close()
+        except OSError as exc:
+            raise DeviceInitError(self.name, f"no CAN server at {address[0]}:{address[1]}: {exc}") from exc
 
     def close(self) -> None:
         """Stop the reader and shut the bus down (never raises for a broken transport)."""

@@ -15,6 +15,10 @@ class BodyBoardParams:
     interface: str = "socketcan"
     """Any python-can interface name (``socketcan``, ``pcan``, ``slcan``, ``virtual``...)."""
     channel: str = "can0"
+    host: str | None = None
+    """Server address for network interfaces (``socketcand``: the emulated robot's shared bus)."""
+    port: Annotated[int, Between(1, 65535)] | None = None
+    """Server TCP port for network interfaces (``socketcand``)."""
     bitrate: Annotated[int, Between(1000, 8000000)] | None = None
     """Bit rate for interfaces that set it (``None``: leave it as configured, e.g. by ``ip link``)."""
     heartbeat_timeout_s: Annotated[float, Between(0, 60, open_lo=True)] = 0.5
@@ -29,6 +33,10 @@ class BodyBoardParams:
             raise ValueError("interface must be a python-can interface name")
         if not self.channel:
             raise ValueError("channel must not be empty")
+        if self.port is not None and not 0 < self.port < 65536:
+            raise ValueError(f"port must be in 1-65535, got {self.port}")
+        if (self.interface == "socketcand") != (self.host is not None and self.port is not None):
+            raise ValueError("host and port are needed with interface 'socketcand' (and only with it)")
         if self.bitrate is not None and self.bitrate <= 0:
             raise ValueError(f"bitrate must be > 0, got {self.bitrate}")
         if not self.heartbeat_timeout_s > 0:
