@@ -22,6 +22,7 @@ from dms.service.keeper import LearningKeeper
 from dms.service.notify import Notifier
 from dms.service.stop import StopRequest, safe_stop
 from dms.user_position import UserPositionSource
+from mini_hw.errors import HalError
 from mini_hw.robot import Robot
 
 log = logging.getLogger(__name__)
@@ -82,6 +83,7 @@ class RobotService:
         clock, period = self.clock, self.params.tick_s
         start: float | None = None  # the first tick's time: the loop counts its time from there
         next_tick = clock.now()
+        self._enable_servos()
         self.notifier.ready(self._status())
         unavailable = self.robot.unavailable
         log.info("running: user %s, phase %s, %d devices%s", self.loop.user_id, self.loop.phase.name,
@@ -106,6 +108,16 @@ class RobotService:
             next_tick += period
             self._wait_until(next_tick)
 
+    def _enable_servos(self) -> None:
+        """Torque on (the driver holds each joint where it is first, so nothing jumps)."""
+        servos = self.robot.servos
+        if not servos.is_open:
+            return
+        try:
+            servos.set_torque(True)
+        except HalError as exc:
+            log.warning("servos: cannot turn the torque on: %s", exc)
+
     def _wait_until(self, t: float) -> None:
         clock = self.clock
         while not self.stop.requested:
@@ -126,6 +138,8 @@ class RobotService:
             if event.recovered:
                 self.stats.recoveries_reported += 1
                 log.warning("%s recovered", event.device)
+                if event.device == "servos" and not self.stop.requested:
+                    self._enable_servos()
             else:
                 self.stats.faults_reported += 1
                 log.warning("%s fault: %s", event.device, event.error)

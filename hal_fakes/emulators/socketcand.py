@@ -113,27 +113,26 @@ class SocketcandHub:
     # -- the server loop ---------------------------------------------------------------------
     def serve_forever(self) -> None:
         while not self._stopping:
-            readers = [self._server, self._wake_r, *self._clients]
-            writers = [c.sock for c in self._clients.values() if c.out]
+            by_fd = {client.sock.fileno(): client for client in self._clients.values()}
+            server_fd = self._server.fileno()
+            readers = [server_fd, self._wake_r, *by_fd]
+            writers = [fd for fd, c in by_fd.items() if c.out]
             try:
                 readable, writable, _ = select.select(readers, writers, [], 0.5)
             except (OSError, ValueError):
                 if self._stopping:
                     return
                 raise
-            for sock in writable:
-                client = self._clients.get(sock)  # type: ignore[call-overload]
-                if client is not None:
-                    self._flush(client)
-            for sock in readable:
-                if sock is self._server:
+            for fd in writable:
+                if fd in by_fd and by_fd[fd].sock in self._clients:
+                    self._flush(by_fd[fd])
+            for fd in readable:
+                if fd == server_fd:
                     self._accept()
-                elif sock == self._wake_r:
+                elif fd == self._wake_r:
                     os.read(self._wake_r, 64)
-                else:
-                    client = self._clients.get(sock)  # type: ignore[call-overload]
-                    if client is not None:
-                        self._read(client)
+                elif fd in by_fd and by_fd[fd].sock in self._clients:
+                    self._read(by_fd[fd])
 
     def _accept(self) -> None:
         try:
