@@ -55,6 +55,8 @@ class DeviceReviver:
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self.background = True
+        """When False, :meth:`start` starts no thread: the owner calls :meth:`retry_due` (tests)."""
 
     def add(self, kind: str, device: Device, error: HalError, *, needs: Resource | None = None) -> None:
         """``device`` (slot ``kind``) failed to open with ``error``: report it and retry later
@@ -96,7 +98,7 @@ class DeviceReviver:
         return opened
 
     def start(self) -> None:
-        if self._thread is None and self._pending:
+        if self._thread is None and self._pending and self.background:
             self._stop.clear()
             self._thread = threading.Thread(target=self._run, name="device-reviver", daemon=True)
             self._thread.start()

@@ -101,11 +101,18 @@ def setup_logging(
     handler.addFilter(RepeatFilter(clock))
     handler.setFormatter(ServiceFormatter(journal=under_journald(environ)))
     root = logging.getLogger()
+    _previous_levels[handler] = root.level
     root.addHandler(handler)
     root.setLevel(getattr(logging, level.upper()))
     return handler
 
 
+_previous_levels: dict[logging.Handler, int] = {}
+
+
 def teardown_logging(handler: logging.Handler) -> None:
-    logging.getLogger().removeHandler(handler)
+    """Remove ``handler`` and give the root logger back its level from before :func:`setup_logging`."""
+    root = logging.getLogger()
+    root.removeHandler(handler)
+    root.setLevel(_previous_levels.pop(handler, root.level))
     handler.close()

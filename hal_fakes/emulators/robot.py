@@ -22,6 +22,8 @@ from pathlib import Path
 from types import FrameType, TracebackType
 
 TEMPLATE = Path(__file__).resolve().parents[2] / "configs" / "mini-emulated.toml"
+TEMPLATE_DIR, TEMPLATE_CAN_PORT, TEMPLATE_TABLET_PORT = "/tmp/mini-emulated", 29536, 28765
+"""What the template says, and :meth:`EmulatedRobot.write_config` replaces."""
 EMULATORS: tuple[str, ...] = ("can", "bodyboard", "servos", "eye-left", "eye-right")
 
 
@@ -82,8 +84,9 @@ class EmulatedRobot:
 
     def write_config(self) -> Path:
         text = TEMPLATE.read_text(encoding="utf-8")
-        text = text.replace("@DIR@", str(self.dir)).replace("@CAN_PORT@", str(self.can_port))
-        text = text.replace("@TABLET_PORT@", str(self.tablet_port))
+        text = text.replace(TEMPLATE_DIR, str(self.dir))
+        text = text.replace(f"port = {TEMPLATE_CAN_PORT}\n", f"port = {self.can_port}\n")
+        text = text.replace(f"port = {TEMPLATE_TABLET_PORT}\n", f"port = {self.tablet_port}\n")
         self.config_path.write_text(text, encoding="utf-8")
         return self.config_path
 
