@@ -115,6 +115,7 @@ class RobotService:
             return
         try:
             servos.set_torque(True)
+            log.info("servos: torque on")
         except HalError as exc:
             log.warning("servos: cannot turn the torque on: %s", exc)
 

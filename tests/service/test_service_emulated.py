@@ -1,0 +1,88 @@
+"""``mini run`` on the whole emulated robot: every stop signal ends safely, checked over the wire."""
+
+from __future__ import annotations
+
+import signal
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from dms.params import DmsParams
+from dms.store import PolicyStore
+from drivers.dynamixel.bus import DynamixelBus
+from drivers.dynamixel.codec import CODECS
+from drivers.dynamixel.control_table import X_SERIES
+from hal_fakes.emulators.robot import EmulatedRobot
+from tests.service.procs import MiniRun, fast_dms_tables
+
+SERVO_IDS = (1, 2, 3, 4, 5)
+
+
+@pytest.fixture(scope="module")
+def emulated(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[EmulatedRobot, Path]]:
+    robot = EmulatedRobot(tmp_path_factory.mktemp("emu")).start()
+    config = robot.dir / "fast.toml"
+    config.write_text(robot.config_path.read_text() + "\n" + fast_dms_tables())
+    try:
+        yield robot, config
+    finally:
+        robot.stop()
+
+
+def torque_over_the_wire(link: Path) -> dict[int, int]:
+    """Torque Enable of every servo, read with READ packets on the emulator's serial link."""
+    bus = DynamixelBus("probe", str(link), 1_000_000, CODECS[2], timeout_s=0.1, retries=3)
+    bus.open()
+    try:
+        item = X_SERIES.item("torque_enable")
+        return {i: bus.read(i, item.address, item.size)[0] for i in SERVO_IDS}
+    finally:
+        bus.close()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP], ids=lambda s: s.name)
+def test_every_stop_signal_rests_the_robot_saves_learning_and_exits_0(
+    emulated: tuple[EmulatedRobot, Path], tmp_path: Path, sig: signal.Signals
+) -> None:
+    robot, config = emulated
+    db = tmp_path / "learning.sqlite"
+    run = MiniRun("--config", str(config), "--db", str(db), "--user", "ana", "--seed", "1")
+    try:
+        run.wait_for(r"servos: torque on")
+        run.wait_for(r"committed user=ana decisions=[1-9]")  # mid-run: decisions made and saved
+        t0 = time.monotonic()
+        run.proc.send_signal(sig)
+        code = run.finish(timeout=15)
+        took = time.monotonic() - t0
+    finally:
+        run.kill()
+    assert code == 0, run.stderr
+    assert took < 5.0, f"the safe stop took {took:.1f} s"
+    assert f"stop requested ({sig.name})" in run.stderr and "Traceback" not in run.stderr
+    assert torque_over_the_wire(robot.dir / "servos") == dict.fromkeys(SERVO_IDS, 0)
+    with PolicyStore(db, read_only=True) as store:
+        saved = store.load_book(DmsParams()).get("ana")
+    assert saved.decisions >= 1 and "saved to" in run.out
+
+
+def test_a_second_service_on_the_same_database_or_port_refuses(emulated: tuple[EmulatedRobot, Path],
+                                                              tmp_path: Path) -> None:  # fmt: skip
+    _, config = emulated
+    first = MiniRun("--config", str(config), "--db", str(tmp_path / "a.sqlite"))
+    try:
+        first.wait_for(r"running: user")
+        same_db = MiniRun("--config", str(config), "--db", str(tmp_path / "a.sqlite"))
+        assert same_db.finish() == 1
+        line = same_db.stderr.strip()
+        assert len(line.splitlines()) == 1 and f"pid {first.proc.pid}" in line and "a.sqlite" in line, line
+        same_port = MiniRun("--config", str(config), "--db", str(tmp_path / "b.sqlite"))
+        assert same_port.finish() == 1
+        refusal = [ln for ln in same_port.lines if ln.startswith("mini:")]
+        assert len(refusal) == 1 and "in use by pid" in refusal[0] and str(first.proc.pid) in refusal[0], refusal
+        assert "Traceback" not in same_port.stderr
+        first.proc.send_signal(signal.SIGTERM)
+        assert first.finish() == 0
+    finally:
+        first.kill()
