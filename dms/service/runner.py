@@ -22,6 +22,7 @@ from dms.service.keeper import LearningKeeper
 from dms.service.notify import Notifier
 from dms.service.stop import StopRequest, safe_stop
 from dms.user_position import UserPositionSource
+from mini_hw.device import DeviceHealth
 from mini_hw.errors import HalError
 from mini_hw.robot import Robot
 
@@ -29,6 +30,10 @@ log = logging.getLogger(__name__)
 
 WAIT_SLICE_S = 0.05
 """Longest single wait between ticks: how soon a stop request is acted on."""
+
+HEALTH_EVERY_S = 0.5
+"""How often every device's health is checked: drivers reconnect a lost device there, so a device
+that came back is found within this time even when no behaviour uses it."""
 
 
 @dataclass
@@ -73,6 +78,8 @@ class RobotService:
         interval = self.notifier.watchdog_interval_s()
         self._watchdog_every = min(interval, 1.0) if interval is not None else None
         self._last_ping = -float("inf")
+        self._next_health = self.clock.now()
+        self._unhealthy: frozenset[str] = frozenset()
 
     def _on_decision(self, decision: Decision) -> None:
         self.stats.decisions += 1
@@ -103,6 +110,7 @@ class RobotService:
             if self.on_tick is not None:
                 self.on_tick(record)
             self.keeper.flush()
+            self._check_health(clock.now())
             self._report_faults()
             self._ping(clock.now())
             next_tick += period
@@ -133,6 +141,16 @@ class RobotService:
             if self.notifier.watchdog():
                 self.stats.watchdog_pings += 1
 
+    def _check_health(self, now: float) -> None:
+        if now < self._next_health:
+            return
+        self._next_health = now + HEALTH_EVERY_S
+        health = self.robot.health()
+        unhealthy = frozenset(k for k, h in health.items() if not h.ok)
+        if unhealthy != self._unhealthy:
+            self._unhealthy = unhealthy
+            self.notifier.status(self._status(health))
+
     def _report_faults(self) -> None:
         events = self.robot.poll_faults()
         for event in events:
@@ -144,13 +162,10 @@ class RobotService:
             else:
                 self.stats.faults_reported += 1
                 log.warning("%s fault: %s", event.device, event.error)
-        if events:
-            self.notifier.status(self._status())
 
-    def _status(self) -> str:
-        unavailable = self.robot.unavailable
-        health = self.robot.health()
-        bad = sorted(set(unavailable) | {k for k, h in health.items() if not h.ok})
+    def _status(self, health: dict[str, DeviceHealth] | None = None) -> str:
+        health = health if health is not None else self.robot.health()
+        bad = sorted(k for k, h in health.items() if not h.ok)
         return "running" + (f"; unhealthy: {', '.join(bad)}" if bad else "")
 
     def shutdown(self, error: BaseException | None = None) -> list[str]:
