@@ -36,18 +36,20 @@ class RobotTimeFilter(logging.Filter):
 
 
 class RepeatFilter(logging.Filter):
-    """Drops a record identical to one let through less than ``window_s`` ago (robot time), so a
-    device that fails every tick is reported once, not every tick; counts what it dropped."""
+    """Drops a record of the ``loggers`` identical to one let through less than ``window_s`` ago
+    (robot time), so a device error the decision loop absorbs every tick is reported once, not
+    every tick; counts what it dropped. Fault and recovery events are never dropped."""
 
-    def __init__(self, clock: Clock, window_s: float = 60.0) -> None:
+    def __init__(self, clock: Clock, window_s: float = 60.0, loggers: tuple[str, ...] = ("dms.loop",)) -> None:
         super().__init__()
         self.clock = clock
         self.window_s = window_s
+        self.loggers = loggers
         self._seen: dict[tuple[str, str], float] = {}
         self.dropped = 0
 
     def filter(self, record: logging.LogRecord) -> bool:
-        if record.levelno < logging.WARNING:
+        if record.levelno < logging.WARNING or not record.name.startswith(self.loggers):
             return True
         key = (record.name, record.getMessage())
         now = self.clock.now()

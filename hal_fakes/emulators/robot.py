@@ -44,7 +44,10 @@ class EmulatedRobot:
         self.procs: dict[str, subprocess.Popen[str]] = {}
         self.config_path = self.dir / "mini-emulated.toml"
 
-    def command(self, name: str) -> list[str]:
+    def command(self, name: str, extra: Sequence[str] = ()) -> list[str]:
+        return [*self._command(name), *extra]
+
+    def _command(self, name: str) -> list[str]:
         py = [sys.executable, "-m"]
         if name == "can":
             return [*py, "hal_fakes.emulators.socketcand", "--port", str(self.can_port)]
@@ -56,16 +59,21 @@ class EmulatedRobot:
             return [*py, "hal_fakes.emulators.goldelox", "--link", str(self.dir / name)]
         raise KeyError(f"no emulator {name!r} (known: {', '.join(EMULATORS)})")
 
-    def start(self, name: str | None = None) -> EmulatedRobot:
-        """Start one emulator (or all, in dependency order) and wait until each printed its address."""
+    def start(self, name: str | None = None, extra: Sequence[str] = ()) -> EmulatedRobot:
+        """Start one emulator (with ``extra`` arguments, e.g. fault rates), or all in dependency
+        order, and wait until each printed its address."""
         self.dir.mkdir(parents=True, exist_ok=True)
         for each in [name] if name is not None else list(EMULATORS):
-            proc = subprocess.Popen(self.command(each), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            log = self.dir / f"{each}.log"  # a file, not a pipe nobody reads: it can never fill and block
+            with log.open("a", encoding="utf-8") as err:
+                proc = subprocess.Popen(self.command(each, extra), stdout=subprocess.PIPE, stderr=err, text=True)
             assert proc.stdout is not None
             line = proc.stdout.readline()  # each emulator prints its address once it serves
             if not line:
-                err = proc.stderr.read() if proc.stderr is not None else ""
-                raise RuntimeError(f"emulator {each} did not start: {err.strip()}")
+                proc.wait(10)
+                _close_pipes(proc)
+                tail = log.read_text(encoding="utf-8", errors="replace").strip().splitlines()[-1:]
+                raise RuntimeError(f"emulator {each} did not start: {' '.join(tail)}")
             self.procs[each] = proc
         if name is None:
             self.write_config()

@@ -125,7 +125,9 @@ def _log_text(environ: dict[str, str], level: str = "info") -> str:
         logging.getLogger("mini.test").warning("eyes unavailable")
         logging.getLogger("mini.test").debug("a detail")
         for _ in range(5):
-            logging.getLogger("mini.test").warning("same fault every tick")
+            logging.getLogger("dms.loop").warning("same fault every tick")
+        for _ in range(2):
+            logging.getLogger("dms.service.runner").warning("eyes recovered")
     finally:
         teardown_logging(handler)
     return stream.getvalue()
@@ -136,7 +138,8 @@ def test_journald_lines_carry_priority_and_robot_time_but_no_timestamp() -> None
     first = text.splitlines()[0]
     assert first == "<4>t=12.500 mini.test: eyes unavailable"
     assert "a detail" not in text
-    assert text.count("same fault every tick") == 1  # repeated warnings are reported once
+    assert text.count("same fault every tick") == 1  # what the loop absorbs every tick is reported once
+    assert text.count("eyes recovered") == 2  # fault and recovery events always
 
 
 def test_terminal_lines_have_a_timestamp_and_the_level_is_chosen() -> None:

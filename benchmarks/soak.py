@@ -1,0 +1,264 @@
+"""The fault soak: ``mini run`` on the emulated robot while a schedule breaks everything it can.
+
+Used by ``tests/service/test_soak.py`` (one ~40 s cycle) and ``benchmarks/bench_soak.py`` (30 min
+of cycles). Each cycle kills and restarts the servo bus, each eye and the body board, runs the
+servos for a while with garbage and bad CRCs on their serial link, floods the CAN bus with frames,
+and holds the learning database's write lock for a few seconds; at the end SIGTERM stops the
+service. :func:`run_soak` returns a :class:`SoakReport` of what was measured: ticks missed,
+decisions made vs decisions in the database, the time from each device's return to its recovery
+in the service's log, faults reported vs injected, the final torque (read over the wire) and the
+final learning state.
+"""
+
+from __future__ import annotations
+
+import random
+import re
+import signal
+import sqlite3
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import can
+
+from drivers.dynamixel.bus import DynamixelBus
+from drivers.dynamixel.codec import CODECS
+from drivers.dynamixel.control_table import X_SERIES
+from hal_fakes.emulators.robot import EmulatedRobot
+
+CYCLE_S = 40.0
+"""One schedule cycle, in seconds (the offsets below are for this length)."""
+
+FAST_DMS = Path(__file__).resolve().parents[1] / "tests" / "service" / "fast-dms.toml"
+
+DEVICE_OF = {"servos": ("servos",), "eye-left": ("eyes",), "eye-right": ("eyes",), "bodyboard": ("touch", "leds")}
+"""Which robot devices an emulator is (the body board is both the touch pads and the LEDs)."""
+
+MINI = [sys.executable, "-c", "import sys; from mini_hw.cli import main; sys.exit(main())"]
+
+
+@dataclass
+class Outage:
+    emulator: str
+    down_at: float
+    up_at: float | None = None
+    reported: bool = False
+    recovered_after_s: float | None = None
+    """Seconds from the emulator serving again to the service's log saying the device is back."""
+
+
+@dataclass
+class SoakReport:
+    duration_s: float
+    cycles: int
+    ticks: int = 0
+    ticks_missed: int = 0
+    decisions_made: int = 0
+    decisions_in_db: int = 0
+    outages: list[Outage] = field(default_factory=list)
+    garbage_bursts: int = 0
+    can_floods: int = 0
+    can_frames_flooded: int = 0
+    db_locks: int = 0
+    db_busy_reported: int = 0
+    exit_code: int | None = None
+    stop_s: float = 0.0
+    torque_after: dict[int, int] = field(default_factory=dict)
+    tracebacks: int = 0
+    log_lines: int = 0
+
+    @property
+    def faults_injected(self) -> int:
+        return len(self.outages) + self.db_locks
+
+    @property
+    def faults_reported(self) -> int:
+        return sum(o.reported for o in self.outages) + min(self.db_busy_reported, self.db_locks)
+
+    def lines(self) -> list[str]:
+        rec = [o.recovered_after_s for o in self.outages if o.recovered_after_s is not None]
+        worst = max(rec) if rec else float("nan")
+        return [
+            f"duration {self.duration_s:.0f} s, {self.cycles} cycles, exit {self.exit_code} after SIGTERM in "
+            f"{self.stop_s:.2f} s",
+            f"ticks {self.ticks}, missed {self.ticks_missed}",
+            f"decisions made {self.decisions_made}, in the database {self.decisions_in_db}",
+            f"outages {len(self.outages)} (reported {sum(o.reported for o in self.outages)}, recovered "
+            f"{len(rec)}); recovery after return: median {sorted(rec)[len(rec) // 2] if rec else float('nan'):.2f} s,"
+            f" worst {worst:.2f} s",
+            f"garbage bursts {self.garbage_bursts}, CAN floods {self.can_floods} ({self.can_frames_flooded} frames), "
+            f"database locks {self.db_locks} (busy reported {self.db_busy_reported})",
+            f"faults injected {self.faults_injected}, reported {self.faults_reported}",
+            f"torque after stop {self.torque_after}, tracebacks in the log {self.tracebacks}",
+        ]
+
+
+class ServiceLog:
+    """The service's stderr, each line stamped with its arrival on the harness's monotonic clock."""
+
+    def __init__(self, proc: subprocess.Popen[str], path: Path) -> None:
+        self.proc = proc
+        self.path = path
+        self.lines: list[tuple[float, str]] = []
+        self._cond = threading.Condition()
+        self._thread = threading.Thread(target=self._read, daemon=True)
+        self._thread.start()
+
+    def _read(self) -> None:
+        assert self.proc.stderr is not None
+        with self.path.open("w", encoding="utf-8") as out:
+            for line in self.proc.stderr:
+                out.write(line)
+                with self._cond:
+                    self.lines.append((time.monotonic(), line.rstrip("\n")))
+                    self._cond.notify_all()
+        with self._cond:
+            self._cond.notify_all()
+
+    def wait_for(self, pattern: str, after: float, timeout: float) -> float | None:
+        """Arrival time of the first line after ``after`` matching ``pattern`` (None: not within timeout)."""
+        regex = re.compile(pattern)
+        found: list[float] = []
+
+        def seen() -> bool:
+            found[:] = [t for t, line in self.lines if t >= after and regex.search(line)][:1]
+            return bool(found) or not self._thread.is_alive()
+
+        with self._cond:
+            self._cond.wait_for(seen, timeout)
+        return found[0] if found else None
+
+    def join(self) -> None:
+        self._thread.join(10.0)
+
+
+def torque_over_the_wire(link: Path, ids: tuple[int, ...] = (1, 2, 3, 4, 5)) -> dict[int, int]:
+    bus = DynamixelBus("soak-probe", str(link), 1_000_000, CODECS[2], timeout_s=0.1, retries=3)
+    bus.open()
+    try:
+        item = X_SERIES.item("torque_enable")
+        return {i: bus.read(i, item.address, item.size)[0] for i in ids}
+    finally:
+        bus.close()
+
+
+def flood_can(port: int, frames: int, rng: random.Random) -> int:
+    """Another node on the bus sending ``frames`` frames as fast as it can (ids the board never uses)."""
+    bus = can.Bus(interface="socketcand", channel="can0", host="127.0.0.1", port=port)
+    try:
+        for _ in range(frames):
+            data = bytes(rng.randrange(256) for _ in range(rng.randrange(9)))
+            bus.send(can.Message(arbitration_id=rng.randrange(0x600, 0x7FF), data=data, is_extended_id=False))
+    finally:
+        bus.shutdown()
+    return frames
+
+
+def hold_db_lock(db: Path, seconds: float, pause: threading.Event) -> None:
+    """Another program holding the database's write lock for ``seconds``."""
+    other = sqlite3.connect(db, isolation_level=None, timeout=5.0)
+    try:
+        other.execute("BEGIN EXCLUSIVE")
+        pause.wait(seconds)
+        other.execute("COMMIT")
+    finally:
+        other.close()
+
+
+def run_soak(directory: Path, duration_s: float, *, seed: int = 0, say: Callable[[str], None] = print) -> SoakReport:
+    """Run the schedule for ``duration_s`` (whole cycles of :data:`CYCLE_S`), then SIGTERM."""
+    rng = random.Random(seed)
+    cycles = max(1, round(duration_s / CYCLE_S))
+    scale = duration_s / (cycles * CYCLE_S)
+    report = SoakReport(duration_s, cycles)
+    pause = threading.Event()  # never set: waiting on it is how the schedule waits
+    robot = EmulatedRobot(directory).start()
+    config = directory / "soak.toml"
+    fast = FAST_DMS.read_text()
+    config.write_text(robot.config_path.read_text() + "\n" + fast[fast.index("[dms]") :])
+    db = directory / "learning.sqlite"
+    proc = subprocess.Popen([*MINI, "run", "--config", str(config), "--db", str(db), "--user", "soak",
+                             "--seed", str(seed)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    log = ServiceLog(proc, directory / "service.log")
+    try:
+        if log.wait_for(r"running: user soak", 0.0, 60.0) is None:
+            raise RuntimeError("the service did not start:\n" + "\n".join(line for _, line in log.lines))
+        t0 = time.monotonic()
+
+        def at(offset: float, cycle: int) -> None:
+            pause.wait(max(0.0, t0 + (cycle * CYCLE_S + offset) * scale - time.monotonic()))
+
+        def outage(name: str, down: float, up: float, cycle: int, extra: tuple[str, ...] = ()) -> Outage:
+            at(down, cycle)
+            event = Outage(name, time.monotonic())
+            robot.kill(name)
+            at(up, cycle)
+            robot.start(name, extra)
+            event.up_at = time.monotonic()
+            report.outages.append(event)
+            say(f"  cycle {cycle}: {name} down {event.up_at - event.down_at:.1f} s")
+            return event
+
+        for cycle in range(cycles):
+            outage("servos", 2, 6, cycle)
+            outage("eye-left", 9, 12, cycle)
+            outage("bodyboard", 14, 17, cycle)
+            outage("servos", 19, 20, cycle, ("--garbage-rate", "0.3", "--corrupt-rate", "0.05", "--seed", str(cycle)))
+            report.garbage_bursts += 1
+            outage("servos", 25, 25.5, cycle)
+            at(26, cycle)
+            report.can_frames_flooded += flood_can(robot.can_port, 2000, rng)
+            report.can_floods += 1
+            at(29, cycle)
+            hold_db_lock(db, 3.0 * scale, pause)
+            report.db_locks += 1
+            outage("eye-right", 33, 36, cycle)
+            at(CYCLE_S, cycle)
+        _measure_outages(report, log)
+        stop = time.monotonic()
+        proc.send_signal(signal.SIGTERM)
+        report.exit_code = proc.wait(30)
+        out = proc.stdout.read() if proc.stdout is not None else ""
+        report.stop_s = time.monotonic() - stop
+        log.join()
+        _read_results(report, log, out, db)
+        report.torque_after = torque_over_the_wire(robot.dir / "servos")
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(10)
+        robot.stop()
+    return report
+
+
+def _measure_outages(report: SoakReport, log: ServiceLog) -> None:
+    for event in report.outages:
+        devices = DEVICE_OF[event.emulator]
+        fault = "|".join(rf"{d} fault" for d in devices)
+        event.reported = log.wait_for(fault, event.down_at, 0.0) is not None
+        if event.up_at is None:
+            continue
+        back = "|".join(rf"{d} (recovered|available again)" for d in devices)
+        seen = log.wait_for(back, event.up_at, 5.0)
+        event.recovered_after_s = None if seen is None else seen - event.up_at
+
+
+def _read_results(report: SoakReport, log: ServiceLog, out: str, db: Path) -> None:
+    lines = [line for _, line in log.lines]
+    report.log_lines = len(lines)
+    report.tracebacks = sum("Traceback" in line for line in lines)
+    report.db_busy_reported = sum("the database is busy" in line for line in lines)
+    for line in lines:
+        m = re.search(r"stopped: (\d+) ticks \((\d+) missed\)", line)
+        if m:
+            report.ticks, report.ticks_missed = int(m.group(1)), int(m.group(2))
+    m = re.search(r"user soak: phase \S+, (\d+) decisions; saved", out)
+    report.decisions_made = int(m.group(1)) if m else -1
+    with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as raw:
+        row = raw.execute("SELECT decisions FROM learning_state WHERE user_id = 'soak'").fetchone()
+    report.decisions_in_db = int(row[0]) if row else -1
