@@ -182,8 +182,8 @@ def run_soak(directory: Path, duration_s: float, *, seed: int = 0, say: Callable
     fast = FAST_DMS.read_text()
     config.write_text(robot.config_path.read_text() + "\n" + fast[fast.index("[dms]") :])
     db = directory / "learning.sqlite"
-    proc = subprocess.Popen([*MINI, "run", "--config", str(config), "--db", str(db), "--user", "soak",
-                             "--seed", str(seed)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    command = [*MINI, "run", "--config", str(config), "--db", str(db), "--user", "soak", "--seed", str(seed)]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     log = ServiceLog(proc, directory / "service.log")
     try:
         if log.wait_for(r"running: user soak", 0.0, 60.0) is None:
