@@ -11,6 +11,7 @@ from typing import Annotated
 
 from drivers.dynamixel.codec import CODECS
 from drivers.dynamixel.control_table import CONTROL_TABLES, ControlTable
+from drivers.dynamixel.safety import SafetyParams
 from mini_hw.devices.servos import ServoParams
 from mini_hw.params import Between, PathSpec
 
@@ -40,6 +41,8 @@ class DynamixelParams(ServoParams):
     """After a disconnection, the least time between two attempts to reopen the port."""
     check_model: bool = True
     """Refuse to open if a servo reports a model number the control table does not list."""
+    safety: SafetyParams = field(default_factory=SafetyParams)
+    """Temperature and hardware-error watch (``[servos.safety]``, see drivers/dynamixel/safety.py)."""
     return_delay_us: Annotated[int, Between(0, 508)] | None = None
     """Program every servo's Return Delay Time (0-508 us, even) at open; None leaves it. The X
     series ships with 500 us, which alone caps a 5-servo sync-read cycle near 260 Hz at 1 Mbps."""

@@ -31,6 +31,7 @@ from drivers.dynamixel.errors import (
 )
 from drivers.dynamixel.params import DEFAULT_IDS, DynamixelParams, joint_to_ticks
 from drivers.link_faults import LinkFaults
+from drivers.dynamixel.safety import ServoGuard
 from mini_hw.clock import Clock
 from mini_hw.device import DeviceHealth
 from mini_hw.devices.servos import JointCommand, Servos
@@ -64,6 +65,7 @@ class DynamixelServos(Servos):
         self._torque: dict[str, bool] = {}
         self.models: dict[str, int] = {}
         """Model number of each joint's servo, read at open."""
+        self.guard = ServoGuard(self, self.params.safety)
 
     # -- naming ----------------------------------------------------------------------------------
     def describe_id(self, dxl_id: int) -> str:
@@ -287,11 +289,15 @@ class DynamixelServos(Servos):
                 problems.append(f"joint {joint!r} (id {dxl_id}): {self._hardware_text(dxl_id, status.error)}")
             else:
                 self._alerts.pop(dxl_id, None)
+        self.guard.check()  # temperature and error bits: rests or releases joints
         if problems:
             detail = "; ".join(problems)
             self._fault(DeviceOperationError(self.name, detail))
             return DeviceHealth(False, detail)
         self._recovered()
+        if self.guard.resting:
+            rests = "; ".join(f"joint {j!r} rests ({why})" for j, why in self.guard.resting.items())
+            return DeviceHealth(False, rests)
         models = sorted({self.table.model_name(m) or f"model {m}" for m in self.models.values()})
         return DeviceHealth(True, f"{len(self._ids)} servos answer on {self.params.port} ({', '.join(models)})")
 
@@ -322,7 +328,9 @@ class DynamixelServos(Servos):
 
     # -- HAL hooks -------------------------------------------------------------------------------
     def _move(self, plan: dict[str, JointCommand]) -> None:
-        self._call(self._send_move, plan)
+        plan = {j: c for j, c in plan.items() if j not in self.guard.resting}  # resting joints sit out
+        if plan:
+            self._call(self._send_move, plan)
 
     def _send_move(self, plan: dict[str, JointCommand]) -> None:
         table = self.table
@@ -359,7 +367,9 @@ class DynamixelServos(Servos):
 
     def _set_torque(self, enabled: bool, joints: list[str]) -> None:
         if enabled:
-            self._call(self._hold_and_enable, joints)
+            joints = [j for j in joints if j not in self.guard.resting]  # a resting joint stays off
+            if joints:
+                self._call(self._hold_and_enable, joints)
         else:
             self._call(self._write_torque, joints, False)
 
@@ -412,6 +422,37 @@ class DynamixelServos(Servos):
         except KeyError as exc:
             raise InvalidCommandError(self.name, str(exc.args[0])) from None
 
+    # -- servo safety (drivers/dynamixel/safety.py) ----------------------------------------------
+    def read_joints(self, item: str, joints: list[str]) -> dict[str, int]:
+        """One control-table item of several joints' servos, in one SYNC_READ where the protocol has it."""
+        self._require_open()
+        result: dict[str, int] = self._call(self._read_all, item, joints)
+        return result
+
+    def rest_joint(self, joint: str, error: HalError) -> None:
+        """Torque a joint off for safety and report it; it keeps its wish for torque for later."""
+        wanted = self._torque.get(joint, False)
+        try:
+            self._call(self._write_torque, [joint], False)
+        finally:
+            self._torque[joint] = wanted
+            self._report_fault(error)
+
+    def release_joint(self, joint: str) -> None:
+        """A rested joint is safe again: report it and give it its torque back if it had it."""
+        if self._torque.get(joint):
+            self._call(self._hold_and_enable, [joint])
+        self._report_fault(None, recovered=True)
+
+    def reboot_servo(self, joint: str) -> None:
+        """Reboot a rested joint's servo to clear its error bits (torque stays off)."""
+        wanted = self._torque.get(joint, False)
+        self._torque[joint] = False
+        try:
+            self.reboot(joint)
+        finally:
+            self._torque[joint] = wanted
+
     def reboot(self, joint: str) -> None:
         """Reboot a joint's servo (clears a hardware error); its torque is restored afterwards."""
         self._require_open()
@@ -421,6 +462,7 @@ class DynamixelServos(Servos):
             raise InvalidCommandError(self.name, "REBOOT needs Protocol 2.0")
         self._call(self.bus.reboot, self._ids[joint])
         self._alerts.pop(self._ids[joint], None)
+        self.guard.recheck()
         if self._torque.get(joint):
             self._call(self._hold_and_enable, [joint])
 

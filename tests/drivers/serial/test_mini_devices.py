@@ -43,7 +43,7 @@ def test_example_configs_are_valid_and_agree() -> None:
     assert robot.devices["servos"].driver == "dynamixel" and robot.devices["eyes"].driver == "goldelox"
     for kind in ("servos", "eyes"):
         a, b = robot.devices[kind].params, emulated.devices[kind].params
-        ports = {"port", "left_port", "right_port"}
+        ports = {"port", "left_port", "right_port", "reconnect_interval_s"}  # emulators come back faster
         assert {k: v for k, v in vars(a).items() if k not in ports} == {
             k: v for k, v in vars(b).items() if k not in ports
         }
