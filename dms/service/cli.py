@@ -75,6 +75,7 @@ def run_cmd(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace, clock: Any) -> int:
     from dms.params import DmsParams
+    from dms.perception import PerceptionParams
     from dms.policy import PolicyBook
     from dms.service.locks import AlreadyRunningError, ServiceLock
     from dms.service.stop import StopRequest
@@ -89,6 +90,7 @@ def _run(args: argparse.Namespace, clock: Any) -> int:
         try:
             cfg = load_config(args.config)
             params = cfg.section("dms", DmsParams)
+            perception = cfg.section("perception", PerceptionParams)
             robot = Robot.from_config(cfg, clock=clock)
         except (ConfigError, ValueError) as exc:
             return _fail(f"config error: {exc}")
@@ -106,7 +108,7 @@ def _run(args: argparse.Namespace, clock: Any) -> int:
             except (StoreError, ValueError) as exc:
                 return _fail(str(exc), EXIT_FAILURE)
             try:
-                return _serve(args, robot, params, store, book, stop)
+                return _serve(args, robot, params, perception, store, book, stop)
             finally:
                 store.close()
         finally:
@@ -115,8 +117,8 @@ def _run(args: argparse.Namespace, clock: Any) -> int:
         restore()
 
 
-def _serve(args: argparse.Namespace, robot: Any, params: Any, store: Any, book: Any, stop: Any) -> int:
-    from dms.cli import _perception_params
+def _serve(args: argparse.Namespace, robot: Any, params: Any, perception: Any, store: Any, book: Any,
+           stop: Any) -> int:  # fmt: skip
     from dms.service.keeper import LearningKeeper
     from dms.service.notify import Notifier
     from dms.service.runner import RobotService
@@ -140,8 +142,8 @@ def _serve(args: argparse.Namespace, robot: Any, params: Any, store: Any, book: 
     service = None
     error: BaseException | None = None
     try:
-        source = make_position_source("camera", robot, None, robot.clock, confirm_s=params.confirm_s,
-                                      perception_params=_perception_params(args.config, "camera"))  # fmt: skip
+        source = make_position_source("camera", robot, robot.clock,
+                                      perception_params=perception)  # fmt: skip
         keeper = LearningKeeper(store, book, robot.clock, save_every_s=args.save_every)
         service = RobotService(robot, source, params, keeper, book, user_id=args.user, stop=stop, notifier=notifier,
                               rng=random.Random(args.seed), on_tick=show)  # fmt: skip

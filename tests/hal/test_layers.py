@@ -5,7 +5,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
-ROBOT_PATH = ["dms.cli", "dms.run", "dms.loop", "dms.sources", "dms.perception", "dms.store", "mini_hw.cli"]
+ROBOT_PATH = ["dms.cli", "dms.run", "dms.loop", "dms.sources", "dms.perception", "dms.store", "mini_hw.cli",
+              "dms.service.cli", "dms.service.runner", "dms.service.stop"]
 
 
 def loaded_after_importing(modules: list[str]) -> set[str]:

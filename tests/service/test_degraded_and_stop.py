@@ -13,7 +13,7 @@ from dms.policy import PolicyBook
 from dms.service.keeper import LearningKeeper
 from dms.service.runner import RobotService
 from dms.service.stop import StopRequest, safe_stop
-from dms.sources import OracleSource
+from dms.simulation.sources import OracleSource
 from dms.store import PolicyStore
 from hal_fakes.robot import fake_robot
 from hal_fakes.world.scene import SceneState, StaticScene
