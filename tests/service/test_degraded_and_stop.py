@@ -141,3 +141,35 @@ def test_a_second_request_skips_the_rest_pose_but_not_the_torque_off() -> None:
     names = [c.name for c in robot.servos.commands]  # type: ignore[attr-defined]
     assert names.count("move") == 1 and "set_torque" in names  # no rest move after the first
     assert not any(robot.servos.torque().values())  # type: ignore[attr-defined]
+
+
+def test_the_service_notifies_ready_then_watchdog_from_the_loop_then_stopping(tmp_path: Path) -> None:
+    import socket
+
+    from dms.service.notify import Notifier
+
+    path = str(tmp_path / "notify")
+    sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    sock.bind(path)
+    sock.settimeout(5.0)
+    clock = SimulatedClock()
+    robot = fake_robot(clock)
+    robot.open(degraded=True)
+    service, store, _ = _service(tmp_path, clock, robot)
+    service.notifier = Notifier(environ={"NOTIFY_SOCKET": path, "WATCHDOG_USEC": "4000000"})
+    service._watchdog_every = service.notifier.watchdog_interval_s()
+    try:
+        service.run(duration_s=10.0)
+        service.shutdown()
+        messages = []
+        sock.setblocking(False)
+        while True:
+            try:
+                messages.append(sock.recv(4096).decode())
+            except BlockingIOError:
+                break
+    finally:
+        sock.close()
+        store.close()
+    assert messages[0].startswith("READY=1") and messages[-1].startswith("STOPPING=1")
+    assert messages.count("WATCHDOG=1") == service.stats.watchdog_pings >= 4  # every 2 s over 10 s
