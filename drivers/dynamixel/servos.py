@@ -30,8 +30,8 @@ from drivers.dynamixel.errors import (
     DynamixelTimeoutError,
 )
 from drivers.dynamixel.params import DEFAULT_IDS, DynamixelParams, joint_to_ticks
-from drivers.link_faults import LinkFaults
 from drivers.dynamixel.safety import ServoGuard
+from drivers.link_faults import LinkFaults
 from mini_hw.clock import Clock
 from mini_hw.device import DeviceHealth
 from mini_hw.devices.servos import JointCommand, Servos
