@@ -95,7 +95,21 @@ class SoakReport:
             f"database locks {self.db_locks} (busy reported {self.db_busy_reported})",
             f"faults injected {self.faults_injected}, reported {self.faults_reported}",
             f"torque after stop {self.torque_after}, tracebacks in the log {self.tracebacks}",
+            *self.recovery_lines(),
         ]
+
+    def recovery_lines(self) -> list[str]:
+        """Per emulator: how soon its device was back after it served again, and the slow ones."""
+        out = []
+        for name in sorted({o.emulator for o in self.outages}):
+            times = sorted(o.recovered_after_s for o in self.outages if o.emulator == name
+                           and o.recovered_after_s is not None)  # fmt: skip
+            if times:
+                p95 = times[min(len(times) - 1, int(0.95 * len(times)))]
+                slow = sum(t >= 1.0 for t in times)
+                out.append(f"  {name}: n {len(times)}, median {times[len(times) // 2]:.2f} s, p95 {p95:.2f} s, "
+                           f"max {times[-1]:.2f} s, >= 1 s: {slow}")  # fmt: skip
+        return out
 
 
 class ServiceLog:
