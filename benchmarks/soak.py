@@ -258,8 +258,10 @@ def _measure_outages(report: SoakReport, log: ServiceLog) -> None:
         if event.up_at is None:
             continue
         back = "|".join(rf"{d} (recovered|available again)" for d in devices)
-        seen = log.wait_for(back, event.up_at, 5.0)
-        event.recovered_after_s = None if seen is None else seen - event.up_at
+        # From the kill on: a device can be back before the harness has read the restarted
+        # emulator's "serving" line (the board's first heartbeat races its print); that is 0 s.
+        seen = log.wait_for(back, event.down_at, 5.0)
+        event.recovered_after_s = None if seen is None else max(0.0, seen - event.up_at)
 
 
 def _read_results(report: SoakReport, log: ServiceLog, out: str, db: Path) -> None:
