@@ -31,7 +31,8 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                    help="learning database (default ./mini-dms.sqlite)")  # fmt: skip
     p.add_argument("--user", metavar="ID", default="default", help="user id whose Q-table is used (default 'default')")
     p.add_argument("--seed", type=int, help="seed of the action selection (default: random)")
-    p.add_argument("--duration", type=non_negative_float, metavar="S", help="stop after S seconds (default: until a signal)")
+    p.add_argument("--duration", type=non_negative_float, metavar="S",
+                   help="stop after S seconds (default: until a signal)")  # fmt: skip
     p.add_argument("--save-every", type=non_negative_float, default=10.0, metavar="S",
                    help="also save the phase time every S s (every decision is saved when it ends)")  # fmt: skip
     p.add_argument("--log-level", choices=LEVELS, default="info", help="log level on stderr (default info)")
