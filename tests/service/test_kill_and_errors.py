@@ -94,10 +94,12 @@ def test_an_uncaught_error_takes_the_safe_stop_and_exits_1_with_one_line(
 
 
 def test_run_arguments_and_config_errors_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["run", "--duration", "nan", "--db", str(tmp_path / "x")]) == 2
+    with pytest.raises(SystemExit) as usage:
+        main(["run", "--duration", "nan", "--db", str(tmp_path / "x")])
+    assert usage.value.code == 2 and "--duration: must be a finite number" in capsys.readouterr().err
     assert main(["run", "--config", str(tmp_path / "missing.toml"), "--db", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 2 and "--duration" in err[0] and "missing.toml" in err[1]
+    assert len(err) == 1 and "missing.toml" in err[0]
     assert load_config(FAST_DMS).section("dms", DmsParams).tick_s == 0.05
     bad = tmp_path / "bad.sqlite"
     bad.write_bytes(b"not a database" * 100)
