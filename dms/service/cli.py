@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from dms.service.logs import LEVELS
-from mini_hw.cli.argtypes import non_negative_float
+from mini_hw.cli.argtypes import finite_float
 
 log = logging.getLogger("mini.run")
 
@@ -31,9 +31,9 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                    help="learning database (default ./mini-dms.sqlite)")  # fmt: skip
     p.add_argument("--user", metavar="ID", default="default", help="user id whose Q-table is used (default 'default')")
     p.add_argument("--seed", type=int, help="seed of the action selection (default: random)")
-    p.add_argument("--duration", type=non_negative_float, metavar="S",
+    p.add_argument("--duration", type=finite_float, metavar="S",
                    help="stop after S seconds (default: until a signal)")  # fmt: skip
-    p.add_argument("--save-every", type=non_negative_float, default=10.0, metavar="S",
+    p.add_argument("--save-every", type=finite_float, default=10.0, metavar="S",
                    help="also save the phase time every S s (every decision is saved when it ends)")  # fmt: skip
     p.add_argument("--log-level", choices=LEVELS, default="info", help="log level on stderr (default info)")
     p.add_argument("--verbose", action="store_true", help="print every change of action on stdout")
