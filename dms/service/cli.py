@@ -10,6 +10,7 @@ line names it), 2 for a usage or config mistake. ``mini dms run`` is the same co
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import random
 import sys
@@ -17,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from dms.service.logs import LEVELS
+from dms.telemetry.session import add_arguments as add_telemetry_arguments
 from mini_hw.cli.argtypes import finite_float
 
 log = logging.getLogger("mini.run")
@@ -37,6 +39,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                    help="also save the phase time every S s (every decision is saved when it ends)")  # fmt: skip
     p.add_argument("--log-level", choices=LEVELS, default="info", help="log level on stderr (default info)")
     p.add_argument("--verbose", action="store_true", help="print every change of action on stdout")
+    add_telemetry_arguments(p)
     p.set_defaults(func=run_cmd)
 
 
@@ -109,7 +112,7 @@ def _run(args: argparse.Namespace, clock: Any) -> int:
             except (StoreError, ValueError) as exc:
                 return _fail(str(exc), EXIT_FAILURE)
             try:
-                return _serve(args, robot, params, perception, store, book, stop)
+                return _serve(args, robot, params, perception, store, book, stop, dict(cfg.sections.get("dms", {})))
             finally:
                 store.close()
         finally:
@@ -119,12 +122,13 @@ def _run(args: argparse.Namespace, clock: Any) -> int:
 
 
 def _serve(args: argparse.Namespace, robot: Any, params: Any, perception: Any, store: Any, book: Any,
-           stop: Any) -> int:  # fmt: skip
+           stop: Any, dms_table: dict[str, Any]) -> int:  # fmt: skip
     from dms.service.keeper import LearningKeeper
     from dms.service.notify import Notifier
     from dms.service.runner import RobotService
     from dms.service.stop import safe_stop
     from dms.sources import make_position_source
+    from dms.telemetry.session import open_session
     from mini_hw.errors import DeviceInitError
 
     try:
@@ -142,20 +146,31 @@ def _serve(args: argparse.Namespace, robot: Any, params: Any, perception: Any, s
 
     service = None
     error: BaseException | None = None
+    usage: str | None = None
+    sessions = contextlib.ExitStack()
     try:
         source = make_position_source("camera", robot, robot.clock,
                                       perception_params=perception)  # fmt: skip
         keeper = LearningKeeper(store, book, robot.clock, save_every_s=args.save_every)
         service = RobotService(robot, source, params, keeper, book, user_id=args.user, stop=stop, notifier=notifier,
                               rng=random.Random(args.seed), on_tick=show)  # fmt: skip
-        service.run(args.duration)
+        try:  # --record / --live / --watch: telemetry of the loop (dms/telemetry)
+            sessions.enter_context(open_session(args, service.loop, dms_table, robot=robot, kind="robot",
+                                                seed=args.seed, perception="camera"))  # fmt: skip
+        except ValueError as exc:
+            usage = str(exc)
+        if usage is None:
+            service.run(args.duration)
     except Exception as exc:  # noqa: BLE001 - every error takes the safe stop, then exits nonzero
         error = exc
         log.error("stopping after an error: %s: %s", type(exc).__name__, exc)
         log.debug("the error's traceback", exc_info=True)
     finally:
         problems = service.shutdown(error) if service is not None else safe_stop(robot, stop)
+        sessions.close()
         notifier.close()
+    if usage is not None:
+        return _fail(usage)
     if error is not None:
         return EXIT_FAILURE
     learning = book.get(args.user)
