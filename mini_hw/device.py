@@ -12,11 +12,34 @@ import abc
 import dataclasses
 from dataclasses import dataclass
 from types import TracebackType
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Self
 
 from mini_hw.clock import Clock, MonotonicClock
 from mini_hw.errors import DeviceClosedError, HalError
 from mini_hw.events import EventQueue, FaultEvent
+
+
+class OpenOnEnter:
+    """``with thing:`` opens it and closes it on the way out, whatever happens: for devices,
+    resources and the robot alike (each defines ``open()`` and an idempotent ``close()``)."""
+
+    def open(self) -> None:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+    def __enter__(self) -> Self:
+        self.open()
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
 
 
 @dataclass(frozen=True)
@@ -35,7 +58,7 @@ class DeviceHealth:
         return self.ok
 
 
-class Device(abc.ABC):
+class Device(OpenOnEnter, abc.ABC):
     """A piece of Mini's hardware, real or fake.
 
     Subclasses set ``kind`` (the device slot it fills: ``"camera"``, ``"servos"``...) and
@@ -76,18 +99,6 @@ class Device(abc.ABC):
     @property
     def is_open(self) -> bool:
         return self._is_open
-
-    def __enter__(self) -> Device:
-        self.open()
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     def _open(self) -> None:
         """Driver hook: connect; raise :class:`DeviceInitError` on failure."""

@@ -10,8 +10,12 @@ from __future__ import annotations
 
 import threading
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Generic, TypeVar
+from typing import TYPE_CHECKING, Generic, TypeVar
+
+if TYPE_CHECKING:
+    from mini_hw.clock import Clock
 
 E = TypeVar("E")
 
@@ -65,3 +69,21 @@ class FaultEvent:
         if self.recovered:
             return f"{self.device}: recovered at t={self.timestamp:.3f}"
         return f"{self.device}: fault at t={self.timestamp:.3f}: {self.error}"
+
+
+def wait_for_event(
+    clock: Clock, poll: Callable[[], list[E]], match: Callable[[E], bool], until: float | None, poll_s: float
+) -> E | None:
+    """Poll ``poll()`` every ``poll_s`` of ``clock`` time until an event ``match``es; return it, or
+    None once the clock reaches ``until`` (``None``: never). Events polled on the way are consumed.
+
+    The gpiozero-style waits of the input devices (``wait_for_touch``, ``wait_for_speech``) are
+    this loop; on a :class:`~mini_hw.clock.SimulatedClock` it advances time instead of waiting.
+    """
+    while True:
+        for event in poll():
+            if match(event):
+                return event
+        if until is not None and clock.now() >= until:
+            return None
+        clock.sleep(poll_s)

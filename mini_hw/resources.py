@@ -21,10 +21,10 @@ needs with its ``Resource`` class attribute; the config checks the match when it
 from __future__ import annotations
 
 import abc
-from typing import TYPE_CHECKING, Any, ClassVar, Self, cast
+from typing import TYPE_CHECKING, Any, ClassVar, cast
 
 from mini_hw.clock import Clock, MonotonicClock
-from mini_hw.device import Device, NoParams
+from mini_hw.device import Device, NoParams, OpenOnEnter
 from mini_hw.errors import DriverUnavailableError
 from mini_hw.registry import import_entry_point
 
@@ -34,7 +34,7 @@ if TYPE_CHECKING:
 ENTRY_POINT_GROUP = "mini_hw.resources"
 
 
-class Resource(abc.ABC):
+class Resource(OpenOnEnter, abc.ABC):
     """Something several devices share. Construction never touches hardware; :meth:`open` does.
 
     Subclasses set ``Params`` (a frozen dataclass, built from the ``[resources.<name>]`` table).
@@ -61,13 +61,6 @@ class Resource(abc.ABC):
     @abc.abstractmethod
     def close(self) -> None:
         """Release the connection."""
-
-    def __enter__(self) -> Self:
-        self.open()
-        return self
-
-    def __exit__(self, *exc_info: object) -> None:
-        self.close()
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.name!r} {'open' if self.is_open else 'closed'}>"

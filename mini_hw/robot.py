@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import contextlib
 from pathlib import Path
-from types import TracebackType
 from typing import Any
 
 from mini_hw.clock import Clock, MonotonicClock
 from mini_hw.config import RobotConfig, load_config
-from mini_hw.device import Device, DeviceHealth
+from mini_hw.device import Device, DeviceHealth, OpenOnEnter
 from mini_hw.devices import DEVICE_KINDS, Camera, Eyes, Leds, Servos, Speaker, Tablet, TouchSensors, VoiceActivity
 from mini_hw.errors import DeviceBusyError, DeviceInitError, HalError
 from mini_hw.events import FaultEvent
@@ -17,7 +16,7 @@ from mini_hw.resources import Resource, build_device, build_resources
 from mini_hw.revival import DeviceReviver
 
 
-class Robot:
+class Robot(OpenOnEnter):
     """Mini's devices behind their interfaces.
 
     Build it from a config with :meth:`from_config` (no config: every device is a fake), or from
@@ -181,18 +180,6 @@ class Robot:
         for device in self.devices.values():
             events.extend(device.poll_faults())
         return sorted(events, key=lambda e: e.timestamp)
-
-    def __enter__(self) -> Robot:
-        self.open()
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     def __repr__(self) -> str:
         drivers: dict[str, Any] = {k: type(d).__name__ for k, d in self.devices.items()}

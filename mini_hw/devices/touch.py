@@ -11,6 +11,7 @@ from mini_hw import telemetry
 from mini_hw.clock import deadline
 from mini_hw.device import Device
 from mini_hw.devices.checks import check_choice, check_number, check_optional_timeout
+from mini_hw.events import wait_for_event
 
 DEFAULT_PADS: tuple[str, ...] = ("head", "belly", "left_arm", "right_arm")
 
@@ -94,14 +95,8 @@ class TouchSensors(Device):
         timeout = check_optional_timeout(self.name, "timeout", timeout)
         poll_s = check_number(self.name, "poll_s", poll_s, 0.0, low_open=True)
         self._require_open()
-        until = deadline(self.clock, timeout)
-        while True:
-            for e in self.poll_events():
-                if e.touched and (pad is None or e.pad == pad):
-                    return e
-            if until is not None and self.clock.now() >= until:
-                return None
-            self.clock.sleep(poll_s)
+        return wait_for_event(self.clock, self.poll_events, lambda e: e.touched and pad in (None, e.pad),
+                              deadline(self.clock, timeout), poll_s)  # fmt: skip
 
     @abc.abstractmethod
     def _state(self) -> dict[str, bool]: ...

@@ -11,6 +11,7 @@ from mini_hw import telemetry
 from mini_hw.clock import deadline
 from mini_hw.device import Device
 from mini_hw.devices.checks import check_number, check_optional_timeout
+from mini_hw.events import wait_for_event
 
 
 class VoiceEventKind(enum.StrEnum):
@@ -69,14 +70,9 @@ class VoiceActivity(Device):
         timeout = check_optional_timeout(self.name, "timeout", timeout)
         poll_s = check_number(self.name, "poll_s", poll_s, 0.0, low_open=True)
         self._require_open()
-        until = deadline(self.clock, timeout)
-        while True:
-            for e in self.poll_events():
-                if e.kind is VoiceEventKind.SPEECH_STARTED:
-                    return e
-            if until is not None and self.clock.now() >= until:
-                return None
-            self.clock.sleep(poll_s)
+        started = VoiceEventKind.SPEECH_STARTED
+        return wait_for_event(self.clock, self.poll_events, lambda e: e.kind is started,
+                              deadline(self.clock, timeout), poll_s)  # fmt: skip
 
     @abc.abstractmethod
     def _is_speech(self) -> bool: ...
