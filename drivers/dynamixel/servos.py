@@ -17,7 +17,6 @@ unhealthy and queues a :class:`~mini_hw.events.FaultEvent`; a pulled cable does 
 
 from __future__ import annotations
 
-from collections.abc import Iterable
 from typing import Any
 
 from drivers.dynamixel.bus import BusStats, DynamixelBus
@@ -29,6 +28,8 @@ from drivers.dynamixel.errors import (
     DynamixelStatusError,
     DynamixelTimeoutError,
 )
+from drivers.dynamixel.identify import identify
+from drivers.dynamixel.items import ControlTableAccess
 from drivers.dynamixel.params import DEFAULT_IDS, DynamixelParams, joint_to_ticks
 from drivers.dynamixel.safety import ServoGuard
 from drivers.link_faults import LinkFaults
@@ -44,7 +45,7 @@ from mini_hw.errors import (
 )
 
 
-class DynamixelServos(Servos):
+class DynamixelServos(ControlTableAccess, Servos):
     """The robot's joints on one Dynamixel bus (X series in Protocol 2.0 by default)."""
 
     Params = DynamixelParams
@@ -114,7 +115,7 @@ class DynamixelServos(Servos):
         bus.open()
         self._bus = bus
         try:
-            self._identify()
+            self.models = identify(self.bus, self._ids, self.table, self.params, self.name)
             self._torque = {}
             if self.params.return_delay_us is not None:
                 self._program_return_delay(self.params.return_delay_us)
@@ -129,41 +130,6 @@ class DynamixelServos(Servos):
             ) from exc
         self._link.problem = None
         self._alerts = {}
-
-    def _identify(self) -> None:
-        """PING every configured servo and check its model; name what is missing and what answers."""
-        bus = self.bus
-        missing = []
-        self.models = {}
-        for joint, dxl_id in self._ids.items():
-            try:
-                self.models[joint] = bus.model_number(dxl_id)
-            except DynamixelTimeoutError:
-                missing.append(joint)
-        if missing:
-            # Protocol 2.0 scans the whole bus with one broadcast PING; 1.0 must PING one id at a
-            # time, so it only looks a little beyond the configured ids.
-            try:
-                found = bus.scan(self.codec.identify_scan_ids(self._ids.values()))
-            except HalError:
-                found = {}
-            seen = ", ".join(f"{i} (model {m})" for i, m in found.items()) or "none"
-            names = ", ".join(f"{j!r} (id {self._ids[j]})" for j in missing)
-            raise DeviceInitError(
-                self.name,
-                f"no answer from joints {names} on {self.params.port!r} at {self.params.baudrate} baud "
-                f"(protocol {self.codec.version}); ids that answer: {seen}",
-            )
-        if self.params.check_model:
-            for joint, model in self.models.items():
-                if self.table.model_name(model) is None:
-                    known = ", ".join(f"{n} ({m})" for m, n in self.table.models.items())
-                    raise DeviceInitError(
-                        self.name,
-                        f"joint {joint!r} (id {self._ids[joint]}) reports model number {model}, which the "
-                        f"{self.table.name!r} control table does not list (known: {known}); set check_model = false "
-                        "to accept it",
-                    )
 
     def _program_return_delay(self, microseconds: int) -> None:
         """Write Return Delay Time (2 us units) where it differs; it is EEPROM, so torque goes off first."""
@@ -253,7 +219,7 @@ class DynamixelServos(Servos):
             raise err from exc
         self._bus = bus
         try:
-            self._identify()
+            self.models = identify(self.bus, self._ids, self.table, self.params, self.name)
             torque_on = [j for j, on in self._torque.items() if on]
             self._alerts = {}
             if torque_on:
@@ -385,42 +351,6 @@ class DynamixelServos(Servos):
         for joint in joints:
             self.bus.write(self._ids[joint], item.address, item.encode(int(enabled)))
             self._torque[joint] = enabled
-
-    # -- extras for researchers ----------------------------------------------------------------
-    def scan(self, ids: Iterable[int] | None = None) -> dict[int, int]:
-        """Servo ids that answer on the bus -> model number."""
-        self._require_open()
-        result: dict[int, int] = self._call(self.bus.scan, ids)
-        return result
-
-    def read_item(self, joint: str, item: str) -> int:
-        """Read one control-table item (by name, e.g. ``"present_temperature"``) of a joint's servo."""
-        self._require_open()
-        entry = self._item(joint, item)
-        data = self._call(self.bus.read, self._ids[joint], entry.address, entry.size)
-        return entry.decode(data)
-
-    def write_item(self, joint: str, item: str, value: int) -> None:
-        """Write one control-table item of a joint's servo (the servo checks the value and access)."""
-        self._require_open()
-        entry = self._item(joint, item)
-        if not entry.writable:
-            raise InvalidCommandError(self.name, f"control-table item {item!r} is read-only")
-        if item in ("goal_position", "id"):
-            raise InvalidCommandError(self.name, f"use move() (not write_item) to set {item!r}")
-        try:
-            data = entry.encode(value)
-        except OverflowError:
-            raise InvalidCommandError(self.name, f"{value} does not fit {item!r} ({entry.size} bytes)") from None
-        self._call(self.bus.write, self._ids[joint], entry.address, data)
-
-    def _item(self, joint: str, item: str) -> Any:
-        if joint not in self._ids:
-            raise InvalidCommandError(self.name, f"unknown joint {joint!r}")
-        try:
-            return self.table.item(item)
-        except KeyError as exc:
-            raise InvalidCommandError(self.name, str(exc.args[0])) from None
 
     # -- servo safety (drivers/dynamixel/safety.py) ----------------------------------------------
     def read_joints(self, item: str, joints: list[str]) -> dict[str, int]:
