@@ -11,6 +11,7 @@ and frame timestamps are comparable with the client's ``clock.now()``.
 from __future__ import annotations
 
 import contextlib
+import logging
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -18,13 +19,15 @@ from typing import Annotated, Any
 
 import zenoh
 
-from drivers.zenoh import keys
+from drivers.zenoh import keys, telemetry_bridge
 from drivers.zenoh.codec import Args, WireError, decode_object, encode, error_from_wire
 from drivers.zenoh.endpoints import DEFAULT_ENDPOINT
 from drivers.zenoh.session import open_session, zenoh_config
 from mini_hw.clock import Clock
-from mini_hw.errors import DeviceDisconnectedError, DeviceInitError, DeviceTimeoutError
+from mini_hw.errors import DeviceDisconnectedError, DeviceInitError, DeviceTimeoutError, HalError
 from mini_hw.params import Between, PathSpec
+
+log = logging.getLogger(__name__)
 
 CLOCK_SAMPLES = 3
 
@@ -75,6 +78,7 @@ class RobotLink:
         self._offset = 0.0
         self._session: zenoh.Session | None = None
         self._declared: list[Any] = []
+        self._bridged = False
 
     @property
     def robot(self) -> str:
@@ -100,11 +104,24 @@ class RobotLink:
                     "(is `mini serve` running there, with matching certificates?)",
                 )
             self._sync_clock()
+            self._share_dms_telemetry(config)
         except BaseException:
             self.close()
             raise
 
+    def _share_dms_telemetry(self, config: zenoh.Config) -> None:
+        """Forward this process's DMS telemetry to the robot's prefix (once per robot, not per device)."""
+        try:
+            telemetry_bridge.SHARED.acquire(self.robot, lambda: open_session(config, self.device))
+        except (HalError, ValueError) as exc:  # the devices work without it: say so, never fail the device
+            log.warning("%s: the DMS's telemetry is not forwarded to robot %r: %s", self.device, self.robot, exc)
+        else:
+            self._bridged = True
+
     def close(self) -> None:
+        if self._bridged:
+            self._bridged = False
+            telemetry_bridge.SHARED.release(self.robot)
         for entity in reversed(self._declared):
             with contextlib.suppress(zenoh.ZError):
                 entity.undeclare()

@@ -32,6 +32,7 @@ from drivers.zenoh.endpoints import DEFAULT_ENDPOINT
 from drivers.zenoh.frames import encode_frame
 from drivers.zenoh.handlers import commands_for
 from drivers.zenoh.session import open_session, zenoh_config
+from drivers.zenoh.telemetry_bridge import TelemetryBridge
 from mini_hw.device import Device
 from mini_hw.devices import Tablet, TouchSensors, VoiceActivity
 from mini_hw.errors import DeviceOperationError, HalError
@@ -82,6 +83,7 @@ class RobotServer:
         self._threads: list[threading.Thread] = []
         self._stop = threading.Event()
         self._dms_state: Any = None
+        self._bridge: TelemetryBridge | None = None
         self._started_at = robot.clock.now()
         self._last_frame_at: float | None = None
         self._failing_until: dict[str, float] = {}
@@ -107,6 +109,8 @@ class RobotServer:
             self._spawn("health", self._publish_health, o.health_period_s)
             if "camera" in self.robot.devices:
                 self._spawn("camera", self._publish_frame, 0.0)
+            self._bridge = TelemetryBridge(s, r)
+            self._bridge.start()
             self._declared.append(s.liveliness().declare_token(keys.robot_key(r)))
         except BaseException:
             self.stop()
@@ -115,6 +119,9 @@ class RobotServer:
     def stop(self) -> None:
         """Withdraw the liveliness token first (clients see the robot go), then everything else."""
         self._stop.set()
+        if self._bridge is not None:
+            self._bridge.stop()
+            self._bridge = None
         for entity in reversed(self._declared):
             with contextlib.suppress(zenoh.ZError):
                 entity.undeclare()

@@ -104,6 +104,12 @@ def test_mini_dms_run_on_the_client_config_lands_on_the_served_robot(serve: Serv
             return json.loads(reply.ok.payload.to_bytes())["result"]
         raise AssertionError("no reply")
 
+    telemetry: dict[str, list[bytes]] = {}
+
+    def on_sample(sample: zenoh.Sample) -> None:
+        telemetry.setdefault(str(sample.key_expr), []).append(sample.payload.to_bytes())
+
+    sub = serve.session.declare_subscriber("mini/lab-1/**", on_sample)
     call("servos", "move", {"targets": {"base": 30.0}})
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     run = subprocess.run(
@@ -111,8 +117,15 @@ def test_mini_dms_run_on_the_client_config_lands_on_the_served_robot(serve: Serv
          "--db", str(tmp_path / "dms.sqlite"), "--seed", "1"],
         cwd=ROOT, env=env, capture_output=True, text=True, timeout=120,
     )
+    sub.undeclare()
     assert run.returncode == 0, run.stderr[-2000:]
     assert "decisions; saved to" in run.stdout
+    # The served robot forwards its devices' telemetry; the DMS process forwards the DMS's.
+    moved = [json.loads(p) for p in telemetry.get("mini/lab-1/telemetry/servos/state", [])]
+    assert any(m["message"].get("goal_deg", {}).get("base") == 30.0 for m in moved), moved[:3]
+    states = [json.loads(p) for p in telemetry.get("mini/lab-1/dms/state", [])]
+    assert states and {"drives", "action", "wellbeing_pct"} <= set(states[-1]), states[-1:]
+    assert "mini/lab-1/telemetry/dms/state" in telemetry
     # The DMS's robot closed through the zenoh driver: the served robot went to its rest pose.
     assert call("servos", "positions", {})["base"] != 30.0  # type: ignore[index]
 
