@@ -10,6 +10,7 @@ from typing import Any, Generic, TypeVar
 import zenoh
 
 from drivers.zenoh.codec import Args, WireError, decode_object, encode, error_from_wire
+from drivers.zenoh.keys import READS
 from drivers.zenoh.link import RobotLink, ZenohParams
 from mini_hw.clock import Clock
 from mini_hw.device import Device, DeviceHealth
@@ -18,9 +19,6 @@ from mini_hw.events import EventQueue
 
 E = TypeVar("E")
 
-READS = frozenset({"describe", "health", "state", "positions", "is_moving", "is_speech", "is_busy", "flush",
-                   "expressions"})
-"""Methods that only read: every other call is a command that changes something on the robot."""
 
 
 class ZenohDevice(Device):
@@ -67,9 +65,10 @@ class ZenohDevice(Device):
 
     def _call(self, method: str, **args: Any) -> Any:
         link = self.link
-        if method not in READS:
+        command = method not in READS
+        if command:
             self.commands_sent += 1
-        return link.call(method, args)
+        return link.call(method, args, command=command)
 
     def health(self) -> DeviceHealth:
         """The robot's own health of this device, or why it cannot be reached."""

@@ -22,7 +22,11 @@ def register(sub: Any) -> None:
                    help=f"Zenoh endpoint to listen on (default {DEFAULT_ENDPOINT}, loopback only)")
     p.add_argument("--zenoh-config", metavar="FILE",
                    help="Zenoh JSON5 config (TLS, access control); required to listen off loopback")
-    p.add_argument("--client-config", metavar="FILE", help="write a robot config that reaches this robot")
+    p.add_argument("--secret-file", metavar="FILE",
+                   help="the secret clients must present (created with mode 0600 if missing; default: a new "
+                        "random secret each start)")
+    p.add_argument("--client-config", metavar="FILE",
+                   help="write a robot config (mode 0600, with the secret or the secret file) that reaches this robot")
     p.add_argument("--camera-fps", type=float, default=15.0, help="camera frames published per second (default 15)")
     p.add_argument("--camera-encoding", choices=("jpeg", "raw"), default="jpeg",
                    help="colour image of published frames (default jpeg; depth is always raw)")
@@ -34,6 +38,7 @@ def register(sub: Any) -> None:
     f.add_argument("--connect", action="append", metavar="ENDPOINT",
                    help=f"Zenoh endpoint of a robot or router (repeatable; default {DEFAULT_ENDPOINT})")
     f.add_argument("--zenoh-config", metavar="FILE", help="Zenoh JSON5 config (TLS, scouting, routers)")
+    f.add_argument("--secret-file", metavar="FILE", help="the robots' secret (the file of `mini serve --secret-file`)")
     f.add_argument("--timeout", type=float, default=2.0, help="seconds to wait for answers (default 2)")
     f.set_defaults(func=run_fleet)
 
@@ -55,6 +60,7 @@ def _zenoh_missing() -> bool:
 def run_serve(args: argparse.Namespace) -> int:
     if _zenoh_missing():
         return 1
+    from drivers.zenoh.secret import load_or_create_secret_file, new_secret
     from drivers.zenoh.server import RobotServer, ServeOptions
     from mini_hw.robot import Robot
 
@@ -64,12 +70,13 @@ def run_serve(args: argparse.Namespace) -> int:
             "see docs/remote.md); the default listens on loopback only"
         )
     try:
+        secret = load_or_create_secret_file(args.secret_file) if args.secret_file else new_secret()
         options = ServeOptions(
             robot=args.robot, listen=args.listen, zenoh_config=args.zenoh_config, camera_fps=args.camera_fps,
             camera_encoding=args.camera_encoding, jpeg_quality=args.jpeg_quality,
-            event_period_s=args.event_period_ms / 1000.0,
+            event_period_s=args.event_period_ms / 1000.0, secret=secret,
         )
-    except ValueError as exc:
+    except ValueError as exc:  # a bad option or secret file (SecretError)
         return _usage_error(f"serve: {exc}")
     robot = Robot.from_config(args.config)
     stop = threading.Event()
@@ -80,7 +87,7 @@ def run_serve(args: argparse.Namespace) -> int:
         server.start()
         try:
             if args.client_config:
-                write_client_config(Path(args.client_config), options)
+                write_client_config(Path(args.client_config), options, args.secret_file)
             print(f"mini serve: robot {options.robot!r} on {options.listen} (Ctrl-C stops)", flush=True)
             while not stop.wait(0.5):
                 pass
@@ -94,24 +101,30 @@ def run_serve(args: argparse.Namespace) -> int:
     return 0
 
 
-def client_config_text(options: Any) -> str:
-    """A robot config whose every device is the ``zenoh`` driver reaching ``options.robot``."""
+def client_config_text(options: Any, secret_file: str | None = None) -> str:
+    """A robot config whose every device is the ``zenoh`` driver reaching ``options.robot``, with
+    the robot's secret file (absolute path) or, when it has none, the secret itself."""
     from mini_hw.devices import DEVICE_KINDS
 
     lines = [
         f"# Reaches robot {options.robot!r} served by `mini serve` on {options.listen}.",
-        "# Written by `mini serve --client-config`; see docs/remote.md.",
+        "# Written by `mini serve --client-config`; see docs/remote.md. Keep it private (mode 0600):",
+        "# whoever reads the secret can drive the robot.",
     ]
+    secret = (f"secret_file = {_toml_str(str(Path(secret_file).resolve()))}" if secret_file
+              else f"secret = {_toml_str(options.secret)}")
     for kind in DEVICE_KINDS:
         lines += ["", f"[{kind}]", 'driver = "zenoh"', f"robot = {_toml_str(options.robot)}",
-                  f"connect = {_toml_str(options.listen)}"]
+                  f"connect = {_toml_str(options.listen)}", secret]
         if options.zenoh_config:
             lines.append("# zenoh_config = \"client.json5\"  # the client's own TLS certificate and key")
     return "\n".join(lines) + "\n"
 
 
-def write_client_config(path: Path, options: Any) -> None:
-    path.write_text(client_config_text(options), encoding="utf-8")
+def write_client_config(path: Path, options: Any, secret_file: str | None = None) -> None:
+    from drivers.zenoh.secret import write_private
+
+    write_private(path, client_config_text(options, secret_file))
 
 
 def _toml_str(text: str) -> str:
@@ -122,16 +135,22 @@ def run_fleet(args: argparse.Namespace) -> int:
     if _zenoh_missing():
         return 1
     from drivers.zenoh.fleet import format_fleet, list_robots, robot_status
+    from drivers.zenoh.secret import SecretError, read_secret_file
     from drivers.zenoh.session import open_session, zenoh_config
 
     if not 0 < args.timeout <= 60:
         return _usage_error(f"fleet: --timeout must be in (0, 60] s, got {args.timeout}")
+    try:
+        secret = read_secret_file(args.secret_file) if args.secret_file else None
+    except SecretError as exc:
+        return _usage_error(f"fleet: {exc}")
     endpoints = args.connect or [DEFAULT_ENDPOINT]
-    session = open_session(zenoh_config(connect=endpoints, config_file=args.zenoh_config), "fleet")
+    session = open_session(zenoh_config(connect=endpoints, config_file=args.zenoh_config, secret=secret), "fleet")
     try:
         robots = list_robots(session, args.timeout)
         if not robots:
-            print(f"no robot seen via {', '.join(endpoints)}")
+            hint = "" if secret else " (no --secret-file given: a robot lets no one in without its secret)"
+            print(f"no robot seen via {', '.join(endpoints)}{hint}")
             return 1
         for line in format_fleet([robot_status(session, r, args.timeout) for r in robots]):
             print(line)

@@ -57,3 +57,26 @@ def robot_of(key: str) -> str | None:
     if len(parts) == 2 and parts[0] == PREFIX and ROBOT_NAME.match(parts[1]):
         return parts[1]
     return None
+
+
+def client_key(robot: str, client: str) -> str:
+    """The liveliness token a client's device declares while it is connected (the watchdog's)."""
+    return f"{PREFIX}/{robot}/clients/{client}"
+
+
+def clients_key(robot: str) -> str:
+    return f"{PREFIX}/{robot}/clients/*"
+
+
+def client_of(key: str) -> str | None:
+    """The client id of a ``mini/<robot>/clients/<id>`` token, or None."""
+    parts = str(key).split("/")
+    return parts[3] if len(parts) == 4 and parts[0] == PREFIX and parts[2] == "clients" else None
+
+
+READS = frozenset({"describe", "health", "state", "positions", "is_moving", "is_speech", "is_busy", "flush",
+                   "expressions"})
+"""Methods that only read: every other call is a command that changes something on the robot."""
+
+ACTUATORS = frozenset({"leds", "eyes", "servos", "speaker", "tablet"})
+"""Devices whose commands make a client a *driving* client, watched by the server's watchdog."""

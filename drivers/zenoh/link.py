@@ -6,14 +6,21 @@ the HAL error the robot raised; when it goes, every call fails at once with
 :class:`DeviceDisconnectedError` (no waiting for a timeout), and when it comes back (Zenoh
 reconnects by itself) calls work again. The robot's clock is mapped onto the client's, so event
 and frame timestamps are comparable with the client's ``clock.now()``.
+
+The link gets in with the robot's shared secret (``secret_file`` or ``secret``) and declares its
+own liveliness token ``mini/<robot>/clients/<id>``; its commands carry that id (as the query's
+attachment), so the robot's watchdog knows which clients drive it and makes itself safe when the
+last of them is gone (its process died, or it was silent for ``client_timeout_s``, the Zenoh lease
+this side announces).
 """
 
 from __future__ import annotations
 
 import contextlib
 import threading
+import uuid
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Annotated, Any
 
 import zenoh
@@ -21,6 +28,7 @@ import zenoh
 from drivers.zenoh import keys
 from drivers.zenoh.codec import Args, WireError, decode_object, encode, error_from_wire
 from drivers.zenoh.endpoints import DEFAULT_ENDPOINT
+from drivers.zenoh.secret import SecretError, check_secret, read_secret_file
 from drivers.zenoh.session import open_session, zenoh_config
 from mini_hw.clock import Clock
 from mini_hw.errors import DeviceDisconnectedError, DeviceInitError, DeviceTimeoutError
@@ -43,9 +51,22 @@ class ZenohParams:
     """How long a command waits for the robot's answer before :class:`DeviceTimeoutError`."""
     connect_timeout_s: Annotated[float, Between(0, 3600, open_lo=True)] = 5.0
     """How long ``open()`` waits for the robot's liveliness token before :class:`DeviceInitError`."""
+    secret_file: Annotated[str, PathSpec("file")] | None = None
+    """The robot's shared secret, in a file only its owner can read (``mini serve --secret-file``)."""
+    secret: str | None = field(default=None, repr=False)
+    """The robot's shared secret itself (what ``mini serve --client-config`` writes, mode 0600)."""
+    client_timeout_s: Annotated[float, Between(0.5, 600)] = 3.0
+    """How long the robot waits for this client once it falls silent before making itself safe
+    (the Zenoh lease this client announces; a client whose process ends is seen gone at once)."""
 
     def __post_init__(self) -> None:
         keys.check_robot_name(self.robot)
+        if self.secret is not None:
+            check_secret(self.secret, "secret")
+        if self.secret is not None and self.secret_file is not None:
+            raise ValueError("give either secret or secret_file, not both")
+        if not 0.5 <= self.client_timeout_s <= 600:
+            raise ValueError(f"client_timeout_s must be in [0.5, 600] seconds, got {self.client_timeout_s}")
         if not (isinstance(self.connect, str) and "/" in self.connect):
             raise ValueError(f"connect must be a Zenoh endpoint like 'tcp/127.0.0.1:7447', got {self.connect!r}")
         for name in ("timeout_s", "connect_timeout_s"):
@@ -75,6 +96,8 @@ class RobotLink:
         self._offset = 0.0
         self._session: zenoh.Session | None = None
         self._declared: list[Any] = []
+        self.client_id = uuid.uuid4().hex
+        """This link's id on the robot (its liveliness token, the attachment of its commands)."""
 
     @property
     def robot(self) -> str:
@@ -85,20 +108,31 @@ class RobotLink:
         """Whether the robot's liveliness token is present now."""
         return self._alive.is_set()
 
+    def _secret(self) -> str | None:
+        if self.params.secret_file is None:
+            return self.params.secret
+        try:
+            return read_secret_file(self.params.secret_file)
+        except SecretError as exc:
+            raise DeviceInitError(self.device, str(exc)) from None
+
     def open(self) -> None:
-        config = zenoh_config(connect=[self.params.connect], config_file=self.params.zenoh_config, device=self.device)
+        p = self.params
+        config = zenoh_config(connect=[p.connect], config_file=p.zenoh_config, device=self.device,
+                              secret=self._secret(), lease_s=p.client_timeout_s)
         self._session = open_session(config, self.device)
         try:
-            token = self._session.liveliness().declare_subscriber(
-                keys.robot_key(self.robot), self._on_liveliness, history=True
-            )
-            self._declared.append(token)
-            if not self._alive.wait(self.params.connect_timeout_s):
+            liveliness = self._session.liveliness()
+            self._declared.append(liveliness.declare_subscriber(keys.robot_key(self.robot), self._on_liveliness,
+                                                                history=True))
+            if not self._alive.wait(p.connect_timeout_s):
+                hint = "with this secret" if p.secret or p.secret_file else "and no secret given (secret_file)"
                 raise DeviceInitError(
                     self.device,
-                    f"robot {self.robot!r} not seen at {self.params.connect} within {self.params.connect_timeout_s} s "
-                    "(is `mini serve` running there, with matching certificates?)",
+                    f"robot {self.robot!r} not seen at {p.connect} within {p.connect_timeout_s} s "
+                    f"(is `mini serve` running there, {hint}, with matching certificates?)",
                 )
+            self._declared.append(liveliness.declare_token(keys.client_key(self.robot, self.client_id)))
             self._sync_clock()
         except BaseException:
             self.close()
@@ -133,21 +167,29 @@ class RobotLink:
                 self.device, f"robot {self.robot!r} is gone (no liveliness token from {self.params.connect})"
             )
 
-    def call(self, method: str, args: dict[str, Any] | None = None, timeout: float | None = None) -> Any:
-        """Run ``method`` on the robot's device and return its result, or raise the HAL error it raised."""
+    def call(
+        self, method: str, args: dict[str, Any] | None = None, timeout: float | None = None, *, command: bool = False
+    ) -> Any:
+        """Run ``method`` on the robot's device and return its result, or raise the HAL error it raised.
+
+        A ``command`` (anything but a read) carries this link's id, so the robot's watchdog counts
+        this client as driving it."""
         self.require_alive()
         if self._resync:
             self._resync = False
             self._sync_clock()
-        return self._query(keys.call_key(self.robot, self.kind, method), args or {}, timeout, method)
+        key = keys.call_key(self.robot, self.kind, method)
+        return self._query(key, args or {}, timeout, method, self.client_id if command else None)
 
-    def _query(self, key: str, args: dict[str, Any], timeout: float | None, what: str) -> Any:
+    def _query(
+        self, key: str, args: dict[str, Any], timeout: float | None, what: str, attachment: str | None = None
+    ) -> Any:
         session = self._session
         if session is None:
             raise DeviceDisconnectedError(self.device, "link is closed")
         wait = self.params.timeout_s if timeout is None else timeout
         try:
-            replies = session.get(key, payload=encode(args), timeout=wait)
+            replies = session.get(key, payload=encode(args), timeout=wait, attachment=attachment)
             for reply in replies:
                 if reply.ok is not None:
                     data = decode_object(reply.ok.payload.to_bytes(), self.device, "reply")

@@ -6,6 +6,9 @@ publications; the liveliness token ``mini/<robot>`` is declared last, so a clien
 finds everything ready. Calls on one device are serialised by a per-device lock (devices are not
 required to be thread-safe). Whatever arrives is checked (:mod:`drivers.zenoh.codec`): a bad
 request gets one error reply and the server goes on.
+
+Only clients that present the robot's secret get in (:mod:`drivers.zenoh.secret`), and a
+watchdog (:mod:`drivers.zenoh.watchdog`) makes the robot safe when its last driving client is gone.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ import contextlib
 import logging
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import zenoh
@@ -31,7 +34,9 @@ from drivers.zenoh.codec import (
 from drivers.zenoh.endpoints import DEFAULT_ENDPOINT
 from drivers.zenoh.frames import encode_frame
 from drivers.zenoh.handlers import commands_for
+from drivers.zenoh.secret import check_secret, new_secret
 from drivers.zenoh.session import open_session, zenoh_config
+from drivers.zenoh.watchdog import ClientWatchdog, make_robot_safe
 from mini_hw.device import Device
 from mini_hw.devices import Tablet, TouchSensors, VoiceActivity
 from mini_hw.errors import DeviceOperationError, HalError
@@ -56,9 +61,16 @@ class ServeOptions:
     """How often input devices are polled for events (touch-to-event latency is about half of it)."""
     state_period_s: float = 0.05
     health_period_s: float = 1.0
+    secret: str = field(default_factory=new_secret, repr=False)
+    """What a client must present to get in (Zenoh usrpwd); random unless given."""
+    rest_timeout_s: float = 5.0
+    """How long the watchdog lets the servos travel to the rest pose before torque goes off anyway."""
 
     def __post_init__(self) -> None:
         keys.check_robot_name(self.robot)
+        check_secret(self.secret)
+        if not 0 <= self.rest_timeout_s <= 60:
+            raise ValueError(f"rest timeout must be in [0, 60] s, got {self.rest_timeout_s}")
         if not 0 < self.camera_fps <= 120:
             raise ValueError(f"camera fps must be in (0, 120], got {self.camera_fps}")
         if not 1 <= self.jpeg_quality <= 100:
@@ -86,14 +98,17 @@ class RobotServer:
         self._last_frame_at: float | None = None
         self._failing_until: dict[str, float] = {}
         """Input devices whose polling failed: not polled again before this clock time."""
+        self.watchdog = ClientWatchdog(options.robot, self._make_safe)
 
     # -- lifecycle -------------------------------------------------------------------------------
     def start(self) -> None:
         o = self.options
-        self.session = open_session(zenoh_config(listen=[o.listen], config_file=o.zenoh_config), "serve")
+        self.session = open_session(zenoh_config(listen=[o.listen], config_file=o.zenoh_config), "serve",
+                                    require_secret=o.secret)
         s = self.session
         r = o.robot
         try:
+            self._declared.append(self.watchdog.declare(s))
             for kind in self.robot.devices:
                 self._declared.append(s.declare_queryable(keys.call_key(r, kind, "*"), self._call_handler(kind)))
                 for topic in ("events", "state", "health", "faults", "frame"):
@@ -122,6 +137,7 @@ class RobotServer:
         for thread in self._threads:
             thread.join(timeout=3.0)
         self._threads.clear()
+        self.watchdog.join(timeout=self.options.rest_timeout_s + 3.0)
         for publisher in self._publishers.values():
             with contextlib.suppress(zenoh.ZError):
                 publisher.undeclare()
@@ -170,7 +186,7 @@ class RobotServer:
 
         def extra(name: str) -> Callable[[Device, Args], Any] | None:
             if name == "health":
-                return lambda d, a: _health(d)
+                return lambda d, a: self._device_health(kind, d)
             if name == "flush" and isinstance(device, EVENT_DEVICES):
                 return lambda d, a: self._flush(kind)
             return None
@@ -184,7 +200,10 @@ class RobotServer:
                     raise WireError(kind, f"unknown method {method!r} (known: {known})")
                 payload = query.payload.to_bytes() if query.payload is not None else None
                 args = Args(decode_object(payload, kind, "request"), kind)
+                self.watchdog.commanded(kind, method, query.attachment)
                 with lock:
+                    if kind == "servos" and method in ("move", "move_plan"):
+                        self._resume_servos()
                     result = handler(device, args)
                 reply = encode({"result": result})
             except Exception as exc:  # every failure is one error reply, never a dead queryable
@@ -200,15 +219,37 @@ class RobotServer:
         devices = {}
         for kind, device in self.robot.devices.items():
             with self._locks[kind]:
-                health = _health(device)
+                health = self._device_health(kind, device)
             devices[kind] = {"driver": type(device).__name__, **health}
         status = {
             "robot": self.options.robot,
             "uptime_s": self.robot.clock.now() - self._started_at,
             "devices": devices,
             "dms": self._dms_state,
+            "watchdog": self.watchdog.status(),
         }
         query.reply(query.key_expr, encode({"result": status}))
+
+    # -- the watchdog's safe state ---------------------------------------------------------------
+    def _make_safe(self, reason: str) -> None:
+        failed = make_robot_safe(self.robot.devices, self._locks, self.options.rest_timeout_s)
+        self.watchdog.servos_released = "servos" in self.robot.devices and "servos" not in failed
+        log.warning("serve: robot made safe (%s)%s", reason, f"; failed: {', '.join(failed)}" if failed else "")
+
+    def _resume_servos(self) -> None:
+        """After the watchdog released the servos, a client's next move gets torque back first."""
+        if self.watchdog.servos_released:
+            self.robot.servos.set_torque(True)
+            self.watchdog.servos_released = False
+            log.info("serve: servo torque back on for a returning client's move")
+
+    def _device_health(self, kind: str, device: Device) -> dict[str, Any]:
+        health = _health(device)
+        if kind == "servos" and self.watchdog.servos_released:
+            health["detail"] = (f"{health['detail']}; " if health["detail"] else "") + (
+                f"torque off by the watchdog ({self.watchdog.last_reason}); the next move turns it on"
+            )
+        return health
 
     def _on_clock(self, query: zenoh.Query) -> None:
         query.reply(query.key_expr, encode({"result": self.robot.clock.now()}))
@@ -267,7 +308,7 @@ class RobotServer:
         now = self.robot.clock.now()
         for kind, device in self.robot.devices.items():
             with self._locks[kind]:
-                health = _health(device)
+                health = self._device_health(kind, device)
             self._put(kind, "health", encode({"timestamp": now, **health}))
         for fault in self.robot.poll_faults():
             error = fault.error if fault.error is not None or fault.recovered else DeviceOperationError(

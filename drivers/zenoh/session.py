@@ -4,7 +4,9 @@ Both sides are Zenoh *peers* with multicast scouting off: the server listens on 
 (loopback by default), clients connect to it, and Zenoh reconnects by itself when the link comes
 back. A JSON5 Zenoh config file (``zenoh_config``) is the base when given, for TLS, access control,
 routers or scouting (docs/remote.md); the endpoints given on the command line or in the robot
-config override its ``listen``/``connect`` lists.
+config override its ``listen``/``connect`` lists. The shared secret (:mod:`drivers.zenoh.secret`)
+is Zenoh's user/password authentication: a client connects with it, the server listens with a
+dictionary holding it.
 """
 
 from __future__ import annotations
@@ -14,14 +16,19 @@ from pathlib import Path
 
 import zenoh
 
+from drivers.zenoh.secret import USER, DictionaryFile
 from mini_hw.errors import DeviceInitError
 
 
 def zenoh_config(
     *, listen: list[str] | None = None, connect: list[str] | None = None, config_file: str | None = None,
-    device: str = "zenoh",
+    device: str = "zenoh", secret: str | None = None, lease_s: float | None = None,
 ) -> zenoh.Config:
-    """A peer config listening on / connecting to the given endpoints."""
+    """A peer config listening on / connecting to the given endpoints.
+
+    ``secret`` is the password this side connects with; ``lease_s`` is the lease it announces,
+    i.e. how soon the other side gives up on it when it falls silent.
+    """
     if config_file:
         if not Path(config_file).is_file():
             raise DeviceInitError(device, f"Zenoh config file {config_file!r} not found")
@@ -38,14 +45,27 @@ def zenoh_config(
             config.insert_json5("listen/endpoints", json.dumps(listen))
         if connect is not None:
             config.insert_json5("connect/endpoints", json.dumps(connect))
+        if secret is not None:
+            config.insert_json5("transport/auth/usrpwd/user", json.dumps(USER))
+            config.insert_json5("transport/auth/usrpwd/password", json.dumps(secret))
+        if lease_s is not None:
+            config.insert_json5("transport/link/tx/lease", str(round(lease_s * 1000)))
     except zenoh.ZError as exc:
         raise DeviceInitError(device, f"bad Zenoh endpoint in {listen or connect}: {exc}") from None
     return config
 
 
-def open_session(config: zenoh.Config, device: str = "zenoh") -> zenoh.Session:
-    """Open a session; a Zenoh failure becomes one :class:`DeviceInitError` line."""
+def open_session(config: zenoh.Config, device: str = "zenoh", *, require_secret: str | None = None) -> zenoh.Session:
+    """Open a session; a Zenoh failure becomes one :class:`DeviceInitError` line.
+
+    With ``require_secret``, whoever connects to this session must present it (the listening
+    side's usrpwd dictionary, which exists on disk only while the session opens).
+    """
     try:
-        return zenoh.open(config)
+        if require_secret is None:
+            return zenoh.open(config)
+        with DictionaryFile(require_secret) as dictionary:
+            config.insert_json5("transport/auth/usrpwd/dictionary_file", json.dumps(str(dictionary)))
+            return zenoh.open(config)
     except zenoh.ZError as exc:
         raise DeviceInitError(device, f"cannot open a Zenoh session: {exc}") from None

@@ -13,8 +13,9 @@ from typing import Any
 
 import zenoh
 
-from drivers.zenoh.codec import error_from_wire
+from drivers.zenoh.codec import decode_object, error_from_wire
 from drivers.zenoh.link import ZenohParams
+from drivers.zenoh.secret import load_or_create_secret_file
 from drivers.zenoh.session import zenoh_config
 
 SCRIPT = Path(__file__).with_name("served_fakes.py")
@@ -60,6 +61,8 @@ class ServedRobot:
     process: subprocess.Popen[bytes] | None = None
     session: zenoh.Session | None = None
     log: Path | None = None
+    secret_file: str | None = None
+    """The robot's secret (made in the log directory at the first start, mode 0600)."""
 
     @property
     def endpoint(self) -> str:
@@ -67,18 +70,23 @@ class ServedRobot:
 
     def params(self, **overrides: Any) -> ZenohParams:
         values: dict[str, Any] = {"robot": self.robot, "connect": self.endpoint, "timeout_s": 5.0,
-                                  "connect_timeout_s": 15.0, **overrides}
+                                  "connect_timeout_s": 15.0, "secret_file": self.secret_file, **overrides}
         return ZenohParams(**values)
 
     def start(self, log_dir: Path) -> None:
         self.log = log_dir / f"served-{self.robot}-{self.port}.log"
-        cmd = [sys.executable, str(SCRIPT), "--robot", self.robot, "--listen", self.endpoint, *self.extra_args]
+        if self.secret_file is None:
+            self.secret_file = str(log_dir / f"{self.robot}.secret")
+        secret = load_or_create_secret_file(self.secret_file)
+        cmd = [sys.executable, str(SCRIPT), "--robot", self.robot, "--listen", self.endpoint,
+               "--secret-file", self.secret_file, *self.extra_args]
         if self.zenoh_config:
             cmd += ["--zenoh-config", self.zenoh_config]
         with self.log.open("ab") as log:
             self.process = subprocess.Popen(cmd, cwd=ROOT, stdin=subprocess.PIPE, stdout=log, stderr=log)
         if self.session is None:
-            self.session = zenoh.open(zenoh_config(connect=[self.endpoint], config_file=self.session_config))
+            self.session = zenoh.open(zenoh_config(connect=[self.endpoint], config_file=self.session_config,
+                                                   secret=secret))
         if not wait_for_robot(self.session, self.robot, READY_TIMEOUT_S):
             self.stop()
             raise RuntimeError(f"served robot did not come up: {self.log.read_text()[-2000:]}")
@@ -100,12 +108,22 @@ class ServedRobot:
             self.session.close()
             self.session = None
 
-    def world(self, device: str, method: str, *args: Any) -> None:
-        """Call a fake's world method (``touch``, ``start_speech``, ``inject_fault``...) in the robot."""
+    def world(self, device: str, method: str, *args: Any) -> Any:
+        """Call a fake's world method (``touch``, ``start_speech``, ``inject_fault``...) in the robot,
+        or read a test-side view (``torque``)."""
         assert self.session is not None
         for reply in self.session.get(f"mini/{self.robot}/_test/{device}/{method}", payload=json.dumps(args),
                                       timeout=10.0):
             if reply.err is not None:
                 raise error_from_wire(reply.err.payload.to_bytes(), device)
-            return
+            return decode_object(reply.ok.payload.to_bytes(), device, "world reply").get("result")
         raise TimeoutError(f"world call {device}.{method} got no answer")
+
+    def status(self) -> dict[str, Any]:
+        """The robot's ``status`` reply (every device's health, the watchdog)."""
+        assert self.session is not None
+        for reply in self.session.get(f"mini/{self.robot}/status", timeout=10.0):
+            if reply.ok is not None:
+                result: dict[str, Any] = decode_object(reply.ok.payload.to_bytes(), "status", "reply")["result"]
+                return result
+        raise TimeoutError("status got no answer")

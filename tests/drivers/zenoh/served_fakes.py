@@ -1,9 +1,10 @@
 """A robot of fakes served on Zenoh in its own process, for the zenoh driver's tests.
 
-``python served_fakes.py --robot NAME --listen ENDPOINT [--zenoh-config FILE]`` serves the
+``python served_fakes.py --robot NAME --listen ENDPOINT --secret-file FILE [--zenoh-config FILE]`` serves the
 no-config robot (every device a fake) exactly as ``mini serve`` does, plus one test-only queryable,
 ``mini/<robot>/_test/<device>/<method>``, through which a test plays the world: touches a pad,
-starts speech, picks a tablet option, injects a fault. It runs until SIGTERM or stdin closes.
+starts speech, picks a tablet option, injects a fault, or reads a test-side view (``torque``). It
+runs until SIGTERM or stdin closes.
 """
 
 from __future__ import annotations
@@ -16,10 +17,13 @@ import threading
 from typing import Any
 
 from drivers.zenoh.codec import encode, error_to_wire
+from drivers.zenoh.secret import read_secret_file
 from drivers.zenoh.server import RobotServer, ServeOptions
 from mini_hw.robot import Robot
 
 WORLD_METHODS = {"touch", "release", "tap", "start_speech", "end_speech", "choose", "inject_fault", "clear_fault"}
+WORLD_VIEWS = {"torque"}
+"""Test-side properties of a fake, answered as the world call's result."""
 
 
 def main() -> int:
@@ -27,13 +31,15 @@ def main() -> int:
     parser.add_argument("--robot", required=True)
     parser.add_argument("--listen", required=True)
     parser.add_argument("--zenoh-config")
+    parser.add_argument("--secret-file", required=True)
     parser.add_argument("--camera-encoding", default="jpeg")
     args = parser.parse_args()
     robot = Robot.from_config(None)
     robot.open()
     server = RobotServer(
         robot, ServeOptions(robot=args.robot, listen=args.listen, zenoh_config=args.zenoh_config,
-                            camera_encoding=args.camera_encoding, camera_fps=30.0)
+                            camera_encoding=args.camera_encoding, camera_fps=30.0,
+                            secret=read_secret_file(args.secret_file))
     )
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
@@ -41,14 +47,19 @@ def main() -> int:
     def world(query: Any) -> None:
         device_name, method = str(query.key_expr).split("/")[-2:]
         try:
-            if method not in WORLD_METHODS:
+            device = robot.devices[device_name]
+            result = None
+            if method in WORLD_VIEWS:
+                result = getattr(device, method)
+            elif method in WORLD_METHODS:
+                call_args = json.loads(query.payload.to_bytes()) if query.payload is not None else []
+                getattr(device, method)(*call_args)
+            else:
                 raise ValueError(f"not a world method: {method}")
-            call_args = json.loads(query.payload.to_bytes()) if query.payload is not None else []
-            getattr(robot.devices[device_name], method)(*call_args)
         except Exception as exc:
             query.reply_err(encode(error_to_wire(exc)))
             return
-        query.reply(query.key_expr, encode({"result": None}))
+        query.reply(query.key_expr, encode({"result": result}))
 
     server.start()
     assert server.session is not None

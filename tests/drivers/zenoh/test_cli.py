@@ -6,16 +6,20 @@ from __future__ import annotations
 import json
 import os
 import signal
+import stat
 import subprocess
 import sys
 import threading
+import tomllib
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pytest
 import zenoh
 
+from drivers.zenoh.secret import load_or_create_secret_file, read_secret_file
 from drivers.zenoh.session import zenoh_config
 from mini_hw.cli import main
 from tests.drivers.zenoh.served import ROOT, free_port, wait_for_robot
@@ -28,6 +32,7 @@ class Serve:
     client_config: Path
     process: subprocess.Popen[str]
     session: zenoh.Session
+    secret_file: Path
 
 
 @pytest.fixture(scope="module")
@@ -38,21 +43,40 @@ def serve(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Serve]:
     cmd = [sys.executable, "-m", "mini_hw.cli", "serve", "--robot", "lab-1", "--listen", endpoint,
            "--client-config", str(client_config), "--camera-fps", "10"]
     process = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    session = zenoh.open(zenoh_config(connect=[endpoint]))
+    session = None
     try:
+        # no --secret-file: a random secret, which only the client config (mode 0600) carries
+        assert _eventually(client_config.exists, 30.0), "mini serve wrote no client config"
+        secret = tomllib.loads(client_config.read_text())["leds"]["secret"]
+        secret_file = tmp / "fleet.secret"  # for `mini fleet --secret-file`
+        secret_file.write_text(secret)
+        secret_file.chmod(0o600)
+        session = zenoh.open(zenoh_config(connect=[endpoint], secret=secret))
         assert wait_for_robot(session, "lab-1", 30.0), "mini serve did not come up"
-        yield Serve("lab-1", endpoint, client_config, process, session)
+        yield Serve("lab-1", endpoint, client_config, process, session, secret_file)
     finally:
         process.terminate()
         try:
             process.wait(20)
         except subprocess.TimeoutExpired:
             process.kill()
-        session.close()
+        if session is not None:
+            session.close()
+
+
+def _eventually(condition: Any, timeout: float) -> bool:
+    """Wait (bounded, on an Event rather than a sleep) until ``condition()`` is true."""
+    tick = threading.Event()
+    for _ in range(int(timeout / 0.02)):
+        if condition():
+            return True
+        tick.wait(0.02)
+    return bool(condition())
 
 
 def test_mini_devices_reaches_all_eight_devices(serve: Serve, capsys: pytest.CaptureFixture[str]) -> None:
     assert 'driver = "zenoh"' in serve.client_config.read_text()
+    assert stat.S_IMODE(serve.client_config.stat().st_mode) == 0o600
     assert main(["devices", "--config", str(serve.client_config)]) == 0
     lines = [line for line in capsys.readouterr().out.splitlines() if " zenoh " in line]
     assert len(lines) == 8 and all(line.endswith(" ok") for line in lines), lines
@@ -83,7 +107,8 @@ def test_mini_fleet_lists_the_robot_with_health_and_dms_state(serve: Serve, caps
     serve.session.put("mini/lab-1/dms/state", json.dumps({"phase": "exploration_1", "action": "play"}))
 
     def fleet_output() -> str:
-        assert main(["fleet", "--connect", serve.endpoint, "--timeout", "3"]) == 0
+        assert main(["fleet", "--connect", serve.endpoint, "--timeout", "3", "--secret-file",
+                     str(serve.secret_file)]) == 0
         return capsys.readouterr().out
 
     out = fleet_output()
@@ -133,11 +158,23 @@ def test_fleet_with_no_robot_says_so(capsys: pytest.CaptureFixture[str]) -> None
     assert "no robot seen" in capsys.readouterr().out
 
 
-def test_sigterm_stops_serve_cleanly(tmp_path: Path) -> None:
+def test_fleet_without_the_secret_sees_no_robot(serve: Serve, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["fleet", "--connect", serve.endpoint, "--timeout", "1"]) == 1
+    assert "no --secret-file given" in capsys.readouterr().out
+
+
+def test_sigterm_stops_serve_cleanly_and_its_secret_file_is_made_private(tmp_path: Path) -> None:
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    cmd = [sys.executable, "-m", "mini_hw.cli", "serve", "--robot", "stopme", "--listen", endpoint]
+    secret_file = tmp_path / "robot.secret"
+    client_config = tmp_path / "remote.toml"
+    cmd = [sys.executable, "-m", "mini_hw.cli", "serve", "--robot", "stopme", "--listen", endpoint,
+           "--secret-file", str(secret_file), "--client-config", str(client_config)]
     process = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    with zenoh.open(zenoh_config(connect=[endpoint])) as session:
+    assert _eventually(client_config.exists, 30.0), process.stderr
+    assert stat.S_IMODE(secret_file.stat().st_mode) == 0o600
+    assert f'secret_file = "{secret_file.resolve()}"' in client_config.read_text()
+    assert "secret =" not in client_config.read_text()
+    with zenoh.open(zenoh_config(connect=[endpoint], secret=read_secret_file(secret_file))) as session:
         assert wait_for_robot(session, "stopme", 30.0)
         process.send_signal(signal.SIGTERM)
         out, err = process.communicate(timeout=30)
@@ -150,3 +187,23 @@ def test_serve_on_a_port_in_use_is_one_line_and_exit_1(serve: Serve, capsys: pyt
     assert main(["serve", "--robot", "second", "--listen", serve.endpoint]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "cannot open a Zenoh session" in err[0], err
+
+
+def test_serve_refuses_a_secret_file_others_can_read(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    secret_file = tmp_path / "robot.secret"
+    load_or_create_secret_file(secret_file)
+    secret_file.chmod(0o644)
+    assert main(["serve", "--robot", "r", "--listen", f"tcp/127.0.0.1:{free_port()}",
+                 "--secret-file", str(secret_file)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "readable by others (mode 0644)" in err[0], err
+
+
+def test_serve_refuses_a_malformed_secret_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    secret_file = tmp_path / "robot.secret"
+    secret_file.write_text("short\n")
+    secret_file.chmod(0o600)
+    assert main(["serve", "--robot", "r", "--listen", f"tcp/127.0.0.1:{free_port()}",
+                 "--secret-file", str(secret_file)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "16-256 characters" in err[0], err
