@@ -156,7 +156,8 @@ def bench_dms(served: ServedRobot, seconds: float, tick_s: float) -> None:
 
     print(f"\n### DMS loop, tick {tick_s * 1000:.0f} ms, camera perception, {seconds:.0f} s each\n")
     print("| robot | ticks | interval p50 ms | p99 ms | max ms |\n| --- | --- | --- | --- | --- |")
-    remote = {kind: {"driver": "zenoh", "robot": served.robot, "connect": served.endpoint} for kind in DEVICE_KINDS}
+    remote = {kind: {"driver": "zenoh", "robot": served.robot, "connect": served.endpoint,
+                     "secret_file": served.secret_file} for kind in DEVICE_KINDS}
     for label, robot in (("local fakes", Robot.from_config(None)),
                          ("zenoh (fakes served on loopback)", Robot.from_config(parse_config(remote)))):
         stamps: list[float] = []

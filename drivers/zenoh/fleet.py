@@ -57,6 +57,9 @@ def format_fleet(statuses: list[RobotStatus]) -> list[str]:
         dms = entry.status.get("dms")
         dms_text = f"dms {_dms_summary(dms)}" if isinstance(dms, dict) else "no dms state"
         lines.append(f"{entry.robot}: {healthy}/{len(devices)} devices healthy, {dms_text}")
+        watchdog = entry.status.get("watchdog")
+        if isinstance(watchdog, dict):
+            lines.append(_watchdog_summary(watchdog))
         for kind, info in devices.items():
             if not isinstance(info, dict):
                 continue
@@ -69,3 +72,11 @@ def format_fleet(statuses: list[RobotStatus]) -> list[str]:
 def _dms_summary(dms: dict[str, Any]) -> str:
     shown = [f"{k}={v}" for k, v in dms.items() if isinstance(v, str | int | float | bool)][:6]
     return ", ".join(shown) or "(empty)"
+
+
+def _watchdog_summary(w: dict[str, Any]) -> str:
+    """``  watchdog: 2 clients (1 driving), made safe 1 time(s) (last: ...)``."""
+    safe = w.get("safe_stops")
+    last = f" (last: {w['last_reason']})" if safe and w.get("last_reason") else ""
+    clients = f"{w.get('clients', '?')} clients ({w.get('driving', '?')} driving)"
+    return f"  watchdog: {clients}, made safe {safe} time(s){last}"

@@ -19,7 +19,8 @@ from pathlib import Path
 
 USER = "mini"
 """The Zenoh user name of every client; the password is the secret."""
-SECRET = re.compile(r"^[A-Za-z0-9_\-.~+/=]{16,256}$")
+SECRET = re.compile(r"[A-Za-z0-9_\-.~+/=]{16,256}")
+"""The whole secret must match (``fullmatch``): no newline, no ``:`` (the dictionary's separator)."""
 
 
 class SecretError(ValueError):
@@ -32,7 +33,7 @@ def new_secret() -> str:
 
 
 def check_secret(secret: str, where: str = "the secret") -> str:
-    if not isinstance(secret, str) or not SECRET.match(secret):
+    if not isinstance(secret, str) or not SECRET.fullmatch(secret):
         raise SecretError(
             f"{where} must be 16-256 characters of A-Z a-z 0-9 _ - . ~ + / = (got {len(str(secret))} chars)"
         )

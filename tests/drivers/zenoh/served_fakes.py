@@ -3,7 +3,7 @@
 ``python served_fakes.py --robot NAME --listen ENDPOINT --secret-file FILE [--zenoh-config FILE]`` serves the
 no-config robot (every device a fake) exactly as ``mini serve`` does, plus one test-only queryable,
 ``mini/<robot>/_test/<device>/<method>``, through which a test plays the world: touches a pad,
-starts speech, picks a tablet option, injects a fault, or reads a test-side view (``torque``). It
+starts speech, picks a tablet option, injects a fault, or reads a test-side view (``torque()``). It
 runs until SIGTERM or stdin closes.
 """
 
@@ -23,7 +23,7 @@ from mini_hw.robot import Robot
 
 WORLD_METHODS = {"touch", "release", "tap", "start_speech", "end_speech", "choose", "inject_fault", "clear_fault"}
 WORLD_VIEWS = {"torque"}
-"""Test-side properties of a fake, answered as the world call's result."""
+"""Test-side views of a fake (methods without arguments), answered as the world call's result."""
 
 
 def main() -> int:
@@ -50,7 +50,7 @@ def main() -> int:
             device = robot.devices[device_name]
             result = None
             if method in WORLD_VIEWS:
-                result = getattr(device, method)
+                result = getattr(device, method)()
             elif method in WORLD_METHODS:
                 call_args = json.loads(query.payload.to_bytes()) if query.payload is not None else []
                 getattr(device, method)(*call_args)

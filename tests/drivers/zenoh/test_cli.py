@@ -120,6 +120,7 @@ def test_mini_fleet_lists_the_robot_with_health_and_dms_state(serve: Serve, caps
         out = fleet_output()
     assert "lab-1: 8/8 devices healthy, dms phase=exploration_1, action=play" in out
     assert "servos   FakeServos" in out
+    assert "  watchdog: " in out and "made safe" in out
 
 
 def test_mini_dms_run_on_the_client_config_lands_on_the_served_robot(serve: Serve, tmp_path: Path) -> None:
