@@ -103,8 +103,9 @@ class RobotServer:
     # -- lifecycle -------------------------------------------------------------------------------
     def start(self) -> None:
         o = self.options
-        self.session = open_session(zenoh_config(listen=[o.listen], config_file=o.zenoh_config), "serve",
-                                    require_secret=o.secret)
+        # the robot presents the secret too, to the Zenoh routers its config connects it to
+        config = zenoh_config(listen=[o.listen], config_file=o.zenoh_config, secret=o.secret)
+        self.session = open_session(config, "serve", require_secret=o.secret)
         s = self.session
         r = o.robot
         try:
