@@ -1,10 +1,14 @@
-"""The fault soak: ``mini run`` on the emulated robot while a schedule breaks everything it can.
+"""The fault soak: ``mini run`` on the emulated robot, a simulated user in front of its camera,
+while a schedule breaks everything it can.
 
 Used by ``tests/service/test_soak.py`` (one ~40 s cycle) and ``benchmarks/bench_soak.py`` (30 min
 of cycles). Each cycle kills and restarts the servo bus, each eye and the body board, runs the
 servos for a while with garbage and bad CRCs on their serial link, floods the CAN bus with frames,
 and holds the learning database's write lock for a few seconds; at the end SIGTERM stops the
-service. :func:`run_soak` returns a :class:`SoakReport` of what was measured: ticks missed,
+service. The service is ``mini sim-run`` (:mod:`dms.simulation.service_cli`: ``mini run``'s code
+with the user of :data:`USER_PROFILE` rendered on the fake camera and the robot's detector reading
+those frames), so its decisions depend on where the user is. :func:`run_soak` returns a
+:class:`SoakReport` of what was measured: ticks missed,
 decisions made vs decisions in the database, the time from each device's return to its recovery
 in the service's log, faults reported vs injected, the final torque (read over the wire) and the
 final learning state.
@@ -39,6 +43,22 @@ FAST_DMS = Path(__file__).resolve().parents[1] / "tests" / "service" / "fast-dms
 DEVICE_OF = {"servos": ("servos",), "eye-left": ("eyes",), "eye-right": ("eyes",), "bodyboard": ("touch", "leds")}
 """Which robot devices an emulator is (the body board is both the touch pads and the LEDs)."""
 
+USER_PROFILE = """
+[sim]
+profile = "soak"
+
+[sim.profiles.soak]
+# The student's habits at the fast loop's pace: comes, sits, stands up and leaves every few seconds.
+start = "room"
+wander_mean_s = 2.0
+sleep_move_mean_s = 1.0
+walk_s = [0.3, 0.8]
+sit_s = [0.2, 0.5]
+linger_s = [0.5, 2.0]
+"""
+"""The simulated user of the soak (the emulated speaker and tablet are real drivers the user cannot
+hear or answer, so they move on their own)."""
+
 MINI = [sys.executable, "-c", "import sys; from mini_hw.cli import main; sys.exit(main())"]
 
 
@@ -71,6 +91,10 @@ class SoakReport:
     torque_after: dict[int, int] = field(default_factory=dict)
     tracebacks: int = 0
     log_lines: int = 0
+    user_moves: dict[str, int] = field(default_factory=dict)
+    """How often the simulated user arrived at each place (``simulated user: PLACE`` log lines)."""
+    visits: dict[tuple[str, str], int] = field(default_factory=dict)
+    """Decisions in the database by (user position, action): the Q-table's visit counts."""
 
     @property
     def faults_injected(self) -> int:
@@ -95,8 +119,15 @@ class SoakReport:
             f"database locks {self.db_locks} (busy reported {self.db_busy_reported})",
             f"faults injected {self.faults_injected}, reported {self.faults_reported}",
             f"torque after stop {self.torque_after}, tracebacks in the log {self.tracebacks}",
+            f"simulated user arrived: {', '.join(f'{k} {v}' for k, v in sorted(self.user_moves.items()))}",
+            "decisions in the database by user position: " + ", ".join(
+                f"{pos}: " + " ".join(f"{a} {n}" for (p, a), n in sorted(self.visits.items()) if p == pos)
+                for pos in sorted({p for p, _ in self.visits})),
             *self.recovery_lines(),
         ]
+
+    def decisions_at(self, position: str, action: str | None = None) -> int:
+        return sum(n for (p, a), n in self.visits.items() if p == position and action in (None, a))
 
     def recovery_lines(self) -> list[str]:
         """Per emulator: how soon its device was back after it served again, and the slow ones."""
@@ -147,6 +178,12 @@ class ServiceLog:
             self._cond.wait_for(seen, timeout)
         return found[0] if found else None
 
+    def first(self, pattern: str, after: float, before: float) -> float | None:
+        """Arrival time of the first line already read in ``[after, before)`` matching ``pattern``."""
+        regex = re.compile(pattern)
+        with self._cond:
+            return next((t for t, line in self.lines if after <= t < before and regex.search(line)), None)
+
     def join(self) -> None:
         self._thread.join(10.0)
 
@@ -194,9 +231,10 @@ def run_soak(directory: Path, duration_s: float, *, seed: int = 0, say: Callable
     robot = EmulatedRobot(directory).start()
     config = directory / "soak.toml"
     fast = FAST_DMS.read_text()
-    config.write_text(robot.config_path.read_text() + "\n" + fast[fast.index("[dms]") :])
+    config.write_text(robot.config_path.read_text() + "\n" + fast[fast.index("[dms]") :] + USER_PROFILE)
     db = directory / "learning.sqlite"
-    command = [*MINI, "run", "--config", str(config), "--db", str(db), "--user", "soak", "--seed", str(seed)]
+    command = [*MINI, "sim-run", "--config", str(config), "--db", str(db), "--user", "soak", "--seed", str(seed),
+               "--user-seed", str(seed)]  # fmt: skip
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     log = ServiceLog(proc, directory / "service.log")
     try:
@@ -251,16 +289,22 @@ def run_soak(directory: Path, duration_s: float, *, seed: int = 0, say: Callable
 
 
 def _measure_outages(report: SoakReport, log: ServiceLog) -> None:
-    for event in report.outages:
+    """Match each outage with its fault and recovery lines, looking only between its kill and the
+    next kill of an emulator of the same device: a line after that belongs to the next outage (an
+    unbounded search would take the next outage's recovery for this one's, seconds late)."""
+    for i, event in enumerate(report.outages):
         devices = DEVICE_OF[event.emulator]
+        later = [o.down_at for o in report.outages[i + 1 :] if set(DEVICE_OF[o.emulator]) & set(devices)]
+        until = later[0] if later else float("inf")
         fault = "|".join(rf"{d} fault" for d in devices)
-        event.reported = log.wait_for(fault, event.down_at, 0.0) is not None
+        event.reported = log.first(fault, event.down_at, until) is not None
         if event.up_at is None:
             continue
         back = "|".join(rf"{d} (recovered|available again)" for d in devices)
         # From the kill on: a device can be back before the harness has read the restarted
         # emulator's "serving" line (the board's first heartbeat races its print); that is 0 s.
-        seen = log.wait_for(back, event.down_at, 5.0)
+        log.wait_for(back, event.down_at, 5.0)
+        seen = log.first(back, event.down_at, until)
         event.recovered_after_s = None if seen is None else max(0.0, seen - event.up_at)
 
 
@@ -270,6 +314,9 @@ def _read_results(report: SoakReport, log: ServiceLog, out: str, db: Path) -> No
     report.tracebacks = sum("Traceback" in line for line in lines)
     report.db_busy_reported = sum("the database is busy" in line for line in lines)
     for line in lines:
+        moved = re.search(r"simulated user: (\w+)", line)
+        if moved:
+            report.user_moves[moved.group(1)] = report.user_moves.get(moved.group(1), 0) + 1
         m = re.search(r"stopped: (\d+) ticks \((\d+) missed\)", line)
         if m:
             report.ticks, report.ticks_missed = int(m.group(1)), int(m.group(2))
@@ -277,4 +324,7 @@ def _read_results(report: SoakReport, log: ServiceLog, out: str, db: Path) -> No
     report.decisions_made = int(m.group(1)) if m else -1
     with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as raw:
         row = raw.execute("SELECT decisions FROM learning_state WHERE user_id = 'soak'").fetchone()
+        visits = raw.execute("SELECT position, action, SUM(visits) FROM q_values WHERE user_id = 'soak' "
+                             "GROUP BY position, action").fetchall()  # fmt: skip
+    report.visits = {(str(p), str(a)): int(n) for p, a, n in visits if n}
     report.decisions_in_db = int(row[0]) if row else -1

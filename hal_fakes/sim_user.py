@@ -309,8 +309,9 @@ class SimulatedUser:
         # Touches and remarks while seated.
         if now >= self._next_touch:
             self._next_touch = now + self._exp(p.touch_mean_s)
-            if self.place == "seated" and not self._route:
-                robot.touch.tap("head")  # type: ignore[attr-defined]
+            tap = getattr(robot.touch, "tap", None)  # a real touch sensor: a simulated hand cannot touch it
+            if self.place == "seated" and not self._route and tap is not None:
+                tap("head")
                 self.log.append((now, "touches the robot"))
         if self._speech_ends is not None and now >= self._speech_ends:
             self._speech_ends = None

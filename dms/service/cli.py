@@ -14,6 +14,7 @@ import contextlib
 import logging
 import random
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +25,21 @@ from mini_hw.cli.argtypes import finite_float
 log = logging.getLogger("mini.run")
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
+
+SourcePlan = Callable[[Any, Any, Any], Callable[[], Any]]
+"""How the service gets the user position: ``plan(config, robot, perception_params)`` is called
+once the config is read and the robot built (not yet opened); a ``ValueError`` or ``TypeError``
+there is a config mistake (exit 2). It returns the factory called once the robot is open, which
+returns the :class:`~dms.user_position.UserPositionSource` of the loop. On the robot that is
+:func:`robot_camera` (the detector on the robot's camera); ``mini sim-run``
+(:mod:`dms.simulation.service_cli`) puts a simulated user in front of a fake camera instead."""
+
+
+def robot_camera(cfg: Any, robot: Any, perception: Any) -> Callable[[], Any]:
+    """The robot's own position source: the paper's detector on ``robot.camera``."""
+    from dms.sources import make_position_source
+
+    return lambda: make_position_source("camera", robot, robot.clock, perception_params=perception)
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
@@ -61,7 +77,8 @@ def _fail(message: str, code: int = EXIT_USAGE) -> int:
     return code
 
 
-def run_cmd(args: argparse.Namespace) -> int:
+def run_cmd(args: argparse.Namespace, plan_source: SourcePlan = robot_camera) -> int:
+    """``mini run``; ``plan_source`` says where the user position comes from (see :data:`SourcePlan`)."""
     from dms.service.logs import setup_logging, teardown_logging
     from mini_hw.clock import MonotonicClock
 
@@ -72,12 +89,12 @@ def run_cmd(args: argparse.Namespace) -> int:
     clock = MonotonicClock()
     handler = setup_logging(clock, args.log_level)
     try:
-        return _run(args, clock)
+        return _run(args, clock, plan_source)
     finally:
         teardown_logging(handler)
 
 
-def _run(args: argparse.Namespace, clock: Any) -> int:
+def _run(args: argparse.Namespace, clock: Any, plan_source: SourcePlan) -> int:
     from dms.params import DmsParams
     from dms.perception import PerceptionParams
     from dms.policy import PolicyBook
@@ -96,7 +113,8 @@ def _run(args: argparse.Namespace, clock: Any) -> int:
             params = cfg.section("dms", DmsParams)
             perception = cfg.section("perception", PerceptionParams)
             robot = Robot.from_config(cfg, clock=clock)
-        except (ConfigError, ValueError) as exc:
+            make_source = plan_source(cfg, robot, perception)
+        except (ConfigError, ValueError, TypeError) as exc:
             return _fail(f"config error: {exc}")
         lock = ServiceLock(args.db)
         try:
@@ -112,7 +130,7 @@ def _run(args: argparse.Namespace, clock: Any) -> int:
             except (StoreError, ValueError) as exc:
                 return _fail(str(exc), EXIT_FAILURE)
             try:
-                return _serve(args, robot, params, perception, store, book, stop, dict(cfg.sections.get("dms", {})))
+                return _serve(args, robot, params, make_source, store, book, stop, dict(cfg.sections.get("dms", {})))
             finally:
                 store.close()
         finally:
@@ -121,13 +139,12 @@ def _run(args: argparse.Namespace, clock: Any) -> int:
         restore()
 
 
-def _serve(args: argparse.Namespace, robot: Any, params: Any, perception: Any, store: Any, book: Any,
+def _serve(args: argparse.Namespace, robot: Any, params: Any, make_source: Callable[[], Any], store: Any, book: Any,
            stop: Any, dms_table: dict[str, Any]) -> int:  # fmt: skip
     from dms.service.keeper import LearningKeeper
     from dms.service.notify import Notifier
     from dms.service.runner import RobotService
     from dms.service.stop import safe_stop
-    from dms.sources import make_position_source
     from dms.telemetry.session import open_session
     from mini_hw.errors import DeviceInitError
 
@@ -149,8 +166,7 @@ def _serve(args: argparse.Namespace, robot: Any, params: Any, perception: Any, s
     usage: str | None = None
     sessions = contextlib.ExitStack()
     try:
-        source = make_position_source("camera", robot, robot.clock,
-                                      perception_params=perception)  # fmt: skip
+        source = make_source()
         keeper = LearningKeeper(store, book, robot.clock, save_every_s=args.save_every)
         service = RobotService(robot, source, params, keeper, book, user_id=args.user, stop=stop, notifier=notifier,
                               rng=random.Random(args.seed), on_tick=show)  # fmt: skip

@@ -49,20 +49,26 @@ def camera_source(
     opened here (the robot opens its devices). Raises :class:`TypeError` when the camera is not a
     fake: a real camera sees the real world, never a rendered one.
     """
-    from hal_fakes.world.render import SceneRenderer
-
-    camera = robot.camera
-    set_source = getattr(camera, "set_frame_source", None)
-    if set_source is None:
-        raise TypeError(
-            f"camera_source needs a fake camera that takes a frame source; the robot's camera is "
-            f"{type(camera).__name__}"
-        )
     p = params or PerceptionParams()
     if frame_rate is not None:
         p = params_for_frame_rate(p, frame_rate, keep_window_time=keep_window_time)
-    set_source(SceneRenderer(scene, info=camera.info, seed=seed, params=render))
-    return UserDetector(camera, p, clock=clock if clock is not None else robot.clock)
+    render_scene(robot.camera, scene, seed=seed, params=render)
+    return UserDetector(robot.camera, p, clock=clock if clock is not None else robot.clock)
+
+
+def render_scene(camera: Any, scene: SceneProvider, *, seed: int = 0, params: RenderParams | None = None) -> None:
+    """Make ``camera`` (a :class:`~hal_fakes.FakeCamera`) render every following frame from ``scene``.
+
+    Raises :class:`TypeError` when the camera is not a fake: a real camera sees the real world,
+    never a rendered one.
+    """
+    from hal_fakes.world.render import SceneRenderer
+
+    set_source = getattr(camera, "set_frame_source", None)
+    if set_source is None:
+        raise TypeError(f"a simulated user needs a fake camera that takes a frame source; the robot's camera is "
+                        f"{type(camera).__name__}")  # fmt: skip
+    set_source(SceneRenderer(scene, info=camera.info, seed=seed, params=params))
 
 
 def visible_detection(renderer: SceneRenderer, state: SceneState, params: PerceptionParams | None = None) -> Detection:
