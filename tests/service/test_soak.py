@@ -1,5 +1,6 @@
 """The fault soak, one ~40 s cycle: the loop never stops, nothing learned is lost, every fault is
-reported, every device is back within 1 s of its return, torque is off at the end."""
+reported, every device is back within 1 s of its return, torque is off at the end, and the
+decisions follow the simulated user the fake camera renders (games while they sit near)."""
 
 from __future__ import annotations
 
@@ -18,3 +19,5 @@ def test_the_robot_survives_a_cycle_of_every_fault(tmp_path: Path) -> None:
     assert all(o.recovered_after_s is not None and o.recovered_after_s < 1.0 for o in report.outages), text
     assert report.torque_after == dict.fromkeys((1, 2, 3, 4, 5), 0), text
     assert report.tracebacks == 0, text
+    assert report.user_moves.get("seated", 0) > 0, text
+    assert report.decisions_at("near", "play_game") > 0, text
