@@ -234,7 +234,9 @@ def run_soak(directory: Path, duration_s: float, *, seed: int = 0, say: Callable
     config.write_text(robot.config_path.read_text() + "\n" + fast[fast.index("[dms]") :] + USER_PROFILE)
     db = directory / "learning.sqlite"
     command = [*MINI, "sim-run", "--config", str(config), "--db", str(db), "--user", "soak", "--seed", str(seed),
-               "--user-seed", str(seed)]  # fmt: skip
+               "--user-seed", str(seed), "--save-every", "1"]  # fmt: skip
+    # --save-every 1: the service writes at least every second, so each database lock meets a write
+    # (a game with a seated user who cannot answer on the web tablet can run for longer than a lock).
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     log = ServiceLog(proc, directory / "service.log")
     try:
