@@ -29,6 +29,16 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def eventually(condition: Any, timeout: float) -> bool:
+    """Wait (bounded, on an Event rather than a sleep) until ``condition()`` is true."""
+    tick = threading.Event()
+    for _ in range(int(timeout / 0.02)):
+        if condition():
+            return True
+        tick.wait(0.02)
+    return bool(condition())
+
+
 def wait_for_robot(session: zenoh.Session, robot: str, timeout: float, present: bool = True) -> bool:
     """Wait (bounded) until the robot's liveliness token is (or is no longer) visible."""
     seen = threading.Event()

@@ -14,7 +14,6 @@ import tomllib
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import pytest
 import zenoh
@@ -22,7 +21,7 @@ import zenoh
 from drivers.zenoh.secret import load_or_create_secret_file, read_secret_file
 from drivers.zenoh.session import zenoh_config
 from mini_hw.cli import main
-from tests.drivers.zenoh.served import ROOT, free_port, wait_for_robot
+from tests.drivers.zenoh.served import ROOT, eventually, free_port, wait_for_robot
 
 
 @dataclass
@@ -46,7 +45,7 @@ def serve(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Serve]:
     session = None
     try:
         # no --secret-file: a random secret, which only the client config (mode 0600) carries
-        assert _eventually(client_config.exists, 30.0), "mini serve wrote no client config"
+        assert eventually(client_config.exists, 30.0), "mini serve wrote no client config"
         secret = tomllib.loads(client_config.read_text())["leds"]["secret"]
         secret_file = tmp / "fleet.secret"  # for `mini fleet --secret-file`
         secret_file.write_text(secret)
@@ -64,14 +63,6 @@ def serve(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Serve]:
             session.close()
 
 
-def _eventually(condition: Any, timeout: float) -> bool:
-    """Wait (bounded, on an Event rather than a sleep) until ``condition()`` is true."""
-    tick = threading.Event()
-    for _ in range(int(timeout / 0.02)):
-        if condition():
-            return True
-        tick.wait(0.02)
-    return bool(condition())
 
 
 def test_mini_devices_reaches_all_eight_devices(serve: Serve, capsys: pytest.CaptureFixture[str]) -> None:
@@ -185,7 +176,7 @@ def test_sigterm_stops_serve_cleanly_and_its_secret_file_is_made_private(tmp_pat
     cmd = [sys.executable, "-m", "mini_hw.cli", "serve", "--robot", "stopme", "--listen", endpoint,
            "--secret-file", str(secret_file), "--client-config", str(client_config)]
     process = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    assert _eventually(client_config.exists, 30.0), process.stderr
+    assert eventually(client_config.exists, 30.0), process.stderr
     assert stat.S_IMODE(secret_file.stat().st_mode) == 0o600
     assert f'secret_file = "{secret_file.resolve()}"' in client_config.read_text()
     assert "secret =" not in client_config.read_text()

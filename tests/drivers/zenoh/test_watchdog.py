@@ -8,16 +8,14 @@ import json
 import signal
 import subprocess
 import sys
-import threading
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import pytest
 
 from drivers.zenoh.outputs import ZenohLeds, ZenohServos
 from mini_hw.devices.leds import OFF
-from tests.drivers.zenoh.served import ROOT, ServedRobot, free_port
+from tests.drivers.zenoh.served import ROOT, ServedRobot, eventually, free_port
 
 CLIENT = """
 import json, sys
@@ -34,14 +32,6 @@ sys.stdin.read()
 """
 
 
-def _eventually(condition: Any, timeout: float) -> bool:
-    """Wait (bounded, on an Event rather than a sleep) until ``condition()`` is true."""
-    tick = threading.Event()
-    for _ in range(int(timeout / 0.05)):
-        if condition():
-            return True
-        tick.wait(0.05)
-    return bool(condition())
 
 
 @pytest.fixture
@@ -70,8 +60,8 @@ def test_a_client_lost_mid_move_leaves_the_robot_torque_off_and_a_returning_clie
         assert served.status()["watchdog"]["driving"] == 2  # its servos and its leds
         # SIGKILL: no goodbye, its Zenoh links just close; SIGSTOP: the links stay open but silent
         client.send_signal(vanish)
-        assert _eventually(lambda: not any(served.world("servos", "torque").values()), 20.0)
-        assert _eventually(lambda: served.status()["watchdog"]["safe_stops"] == 1, 10.0)
+        assert eventually(lambda: not any(served.world("servos", "torque").values()), 20.0)
+        assert eventually(lambda: served.status()["watchdog"]["safe_stops"] == 1, 10.0)
     finally:
         client.kill()
         client.wait(10)

@@ -24,7 +24,7 @@ from mini_hw.errors import (
     InvalidCommandError,
     JointLimitError,
 )
-from tests.drivers.zenoh.served import ServedRobot, free_port
+from tests.drivers.zenoh.served import ServedRobot, eventually, free_port
 
 
 def raw_call(served: ServedRobot, device: str, method: str, payload: bytes | str) -> tuple[str, dict[str, Any]]:
@@ -188,7 +188,7 @@ def test_robot_gone_is_disconnected_and_the_client_reconnects_when_it_returns(
         from tests.drivers.zenoh.served import wait_for_robot
 
         assert wait_for_robot(robot.session, robot.robot, 15.0, present=False)
-        deadline_ok = _eventually(lambda: not leds.link.alive, 15.0)
+        deadline_ok = eventually(lambda: not leds.link.alive, 15.0)
         assert deadline_ok
         with pytest.raises(DeviceDisconnectedError, match="is gone"):
             leds.set_mouth(1)
@@ -199,7 +199,7 @@ def test_robot_gone_is_disconnected_and_the_client_reconnects_when_it_returns(
         assert faults and isinstance(faults[-1].error, DeviceDisconnectedError)
         gone.set()
         robot.start(logs)  # same port: the client's Zenoh session reconnects by itself
-        assert _eventually(lambda: leds.link.alive and touch.link.alive, 30.0)
+        assert eventually(lambda: leds.link.alive and touch.link.alive, 30.0)
         leds.set_mouth(4)
         assert leds.health().ok
         robot.world("touch", "tap", "head")
@@ -212,14 +212,6 @@ def test_robot_gone_is_disconnected_and_the_client_reconnects_when_it_returns(
         robot.close()
 
 
-def _eventually(condition: Any, timeout: float) -> bool:
-    """Wait (bounded, on an Event rather than a sleep) until ``condition()`` is true."""
-    tick = threading.Event()
-    for _ in range(int(timeout / 0.02)):
-        if condition():
-            return True
-        tick.wait(0.02)
-    return bool(condition())
 
 
 def test_invalid_command_error_class_is_kept(served: ServedRobot) -> None:
@@ -236,7 +228,7 @@ def test_a_failing_input_is_reported_as_a_fault_and_does_not_hold_up_the_others(
             ZenohVoiceActivity(served.params(), name="voice") as voice:
         served.world("touch", "inject_fault", "disconnect")
         try:
-            assert _eventually(lambda: any(isinstance(f.error, DeviceDisconnectedError) for f in touch.poll_faults()),
+            assert eventually(lambda: any(isinstance(f.error, DeviceDisconnectedError) for f in touch.poll_faults()),
                                15.0)
             voice.poll_events()
             served.world("voice", "start_speech")
@@ -245,4 +237,4 @@ def test_a_failing_input_is_reported_as_a_fault_and_does_not_hold_up_the_others(
             served.world("voice", "end_speech")
         finally:
             served.world("touch", "clear_fault")
-        assert _eventually(lambda: any(f.recovered for f in touch.poll_faults()), 15.0)
+        assert eventually(lambda: any(f.recovered for f in touch.poll_faults()), 15.0)
