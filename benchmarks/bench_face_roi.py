@@ -67,11 +67,12 @@ def measure(fps: float, face: FaceParams, label: str) -> str:
     finally:
         UserDetector.process = process  # type: ignore[method-assign]
     f = run.detector.face
-    full_share = f.full_searches / max(f.full_searches + f.roi_searches + f.gated_frames, 1)
-    gated_share = f.gated_frames / max(f.full_searches + f.roi_searches + f.gated_frames, 1)
+    frames = max(f.full_searches + f.roi_searches + f.gated_frames + f.held_frames, 1)
+    full_share, gated_share, held_share = f.full_searches / frames, f.gated_frames / frames, f.held_frames / frames
     p95 = statistics.quantiles(costs, n=20)[-1]
     return (f"| {fps:.0f} fps | {label} | {1000 * statistics.fmean(costs):.2f} / {1000 * p95:.2f} | "
-            f"{100 * full_share:.0f} % | {100 * gated_share:.0f} % | {hits}/{truths} = {hits / max(truths, 1):.1%} | "
+            f"{100 * full_share:.0f} % | {100 * gated_share:.0f} % | {100 * held_share:.0f} % | "
+            f"{hits}/{truths} = {hits / max(truths, 1):.1%} | "
             f"{boxes_on}/{boxes_all} = {boxes_on / max(boxes_all, 1):.1%} | {run.agreement():.2%} |")  # fmt: skip
 
 
@@ -85,12 +86,14 @@ def main() -> None:
     cv2.setNumThreads(1)
     print(f"before: load average {os.getloadavg()[0]:.2f}, {os.cpu_count()} cores; OpenCV {cv2.__version__}")
     print("\n| scene rate | face search | detector CPU ms/frame mean / p95 | frames searched in full "
-          "| frames not searched (gated) | face recall per frame | precision | position agreement |")  # fmt: skip
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+          "| frames not searched (gated) | held (tracked face, band unchanged) | face recall per frame | precision "
+          "| position agreement |")  # fmt: skip
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     configs = [
         (FaceParams(track_margin=0.0, change_gate=0.0, body_gate=False), "full every frame"),
         (FaceParams(change_gate=0.0, body_gate=False, track_scale=0.0), "ROI reuse, every size"),
-        (FaceParams(), "defaults: ROI reuse of the face's size + change gate + body gate"),
+        (FaceParams(hold_unchanged=False), "ROI reuse of the face's size + change gate + body gate (before the hold)"),
+        (FaceParams(), "defaults: the same + the hold"),
     ]
     configs += [(FaceParams(change_gate=g, body_gate=False), f"ROI reuse + change gate {g:g}") for g in args.gates]
     configs += [(FaceParams(change_gate=g), f"ROI reuse + change gate {g:g} + body gate") for g in args.gates]

@@ -136,9 +136,9 @@ def measure(seconds: float, config: str | None, record: bool, fps: float, label:
     face = detectors[0].face if detectors else None
     search = "-"
     if face is not None:
-        n = max(face.full_searches + face.roi_searches + face.gated_frames, 1)
+        n = max(face.full_searches + face.roi_searches + face.gated_frames + face.held_frames, 1)
         search = (f"{100 * face.full_searches / n:.0f} / {100 * face.roi_searches / n:.0f} / "
-                  f"{100 * face.gated_frames / n:.0f} %")  # fmt: skip
+                  f"{100 * face.gated_frames / n:.0f} / {100 * face.held_frames / n:.0f} %")  # fmt: skip
     return (f"| {label} | {run} | {s_frames} in {s_wall:.1f} s: {rate:.1f}/s ({100 * rate / fps:.0f} %) | "
             f"{100 * s_cpu / s_wall:.1f} % (whole call {100 * cpu / wall:.1f} %) | "
             f"{step_ms - mean_ms:.2f} + {mean_ms:.2f} (p95 {p95_ms:.2f}) | {rest_pct:.1f} % | **{at_fps:.1f} %** | "
@@ -179,7 +179,7 @@ def main() -> int:
     print(
         "| scene | run | frames processed (steady state) | CPU / wall measured, one core = 100 % "
         "| CPU ms per frame: camera read + detector | rest of the service, CPU / wall | at 30 fps "
-        "| face search full / ROI / gated | load 1 min |"
+        "| face search full / ROI / gated / held | load 1 min |"
     )
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for _ in range(args.repeat):

@@ -21,6 +21,14 @@ changes its cells). Every ``static_search_every``-th frame is searched anyway, w
 latency of such a face; a user walking in, however far (beyond the depth range too), changes the
 colour image at once.
 
+The hold (ours, with the change gate on): with a face tracked, a frame whose band has not changed
+since the last search (the same cells and threshold) keeps the last boxes without searching: the
+cascade would find the same face on the same pixels, and a face that moves, turns or leaves
+changes its cells. At most ``static_search_every - 1`` frames in a row are held, so a still face
+is searched again every fusion window (0.5 s at 30 fps), and held frames count towards
+``full_search_every`` as ROI searches do, so a second face is found as soon as without the hold.
+A user standing still in front of the robot costs the band's cell means instead of a ROI search.
+
 The body gate (ours): with no face tracked and the depth path seeing a torso in the same frame
 (a user seated at the table, whose face is above the colour camera's view), the band is also
 searched only every ``static_search_every``-th frame. The paper's fusion (section 5.3) reads a
@@ -88,8 +96,10 @@ class FaceDetector:
         """Searches of the ROI around the last face only."""
         self.gated_frames = 0
         """Frames not searched: no face tracked, and a torso seen or the band unchanged."""
+        self.held_frames = 0
+        """Frames not searched that kept the tracked face's boxes: the band unchanged (the hold)."""
         self._reference: npt.NDArray[np.int16] | None = None
-        """The band's cell means at the last full search (the change gate's reference)."""
+        """The band's cell means at the last search (the change gate's and the hold's reference)."""
         self._since_search = 0
 
     def reset(self) -> None:
@@ -120,6 +130,19 @@ class FaceDetector:
         grey = to_grey(image[row0:row1] if row0 > 0 or row1 < full_h else image)
         band_h, full_w = grey.shape
         last = self._last
+        cells = self._cells(grey) if p.change_gate > 0 else None
+        if (
+            last
+            and p.hold_unchanged
+            and cells is not None
+            and self._since_search + 1 < p.static_search_every
+            and self._since_full + 1 < p.full_search_every
+            and self._unchanged(cells)
+        ):
+            self._since_search += 1
+            self._since_full += 1
+            self.held_frames += 1
+            return list(last)
         if last and p.track_margin > 0 and self._since_full + 1 < p.full_search_every:
             self._since_full += 1
             self.roi_searches += 1
@@ -135,8 +158,9 @@ class FaceDetector:
             boxes = self._search(grey[r0:r1, c0:c1], c0, r0 + row0, sizes) if r1 > r0 and c1 > c0 else []
             if boxes:
                 self._last = boxes
+                self._reference = cells
+                self._since_search = 0
                 return boxes
-        cells = self._cells(grey) if p.change_gate > 0 else None
         if (
             not last
             and self._since_search + 1 < p.static_search_every
@@ -154,16 +178,21 @@ class FaceDetector:
         return boxes
 
     def _cells(self, grey: npt.NDArray[np.uint8]) -> npt.NDArray[np.int16]:
-        """The band's mean grey level per cell of ``change_cell_px`` input pixels (at least 1x1)."""
+        """The band's mean grey level per cell of ``change_cell_px`` input pixels (at least 1x1).
+
+        The band is cut to whole cells first (the last partial row and column of cells, less than
+        a cell's side, are left out): OpenCV averages areas of a whole number of pixels eight
+        times faster than areas of a fractional one (0.14 against 1.1 ms for a 1280x360 band)."""
         import cv2
 
         h, w = grey.shape
         cell = self.params.change_cell_px
-        size = (max(1, w // cell), max(1, h // cell))
-        return np.asarray(cv2.resize(grey, size, interpolation=cv2.INTER_AREA), np.int16)
+        rows, cols = max(1, h // cell), max(1, w // cell)
+        whole = grey[: min(h, rows * cell), : min(w, cols * cell)]
+        return np.asarray(cv2.resize(whole, (cols, rows), interpolation=cv2.INTER_AREA), np.int16)
 
     def _unchanged(self, cells: npt.NDArray[np.int16]) -> bool:
-        """Whether no cell moved by more than ``change_gate`` grey levels since the last full search."""
+        """Whether no cell moved by more than ``change_gate`` grey levels since the last search."""
         ref = self._reference
         if ref is None or ref.shape != cells.shape:
             return False

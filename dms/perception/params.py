@@ -117,6 +117,11 @@ class FaceParams:
     change_cell_px: Annotated[int, Between(1, 100000)] = 16
     """Side of the change gate's cells, input pixels: the band is averaged over them (which
     averages the sensor's noise away); 16 is a third of the smallest findable face."""
+    hold_unchanged: bool = True
+    """The hold (ours; needs ``change_gate`` > 0): with a face tracked, a frame whose band has no
+    cell that moved by more than ``change_gate`` since the last search keeps the last boxes, for
+    at most ``static_search_every - 1`` frames in a row (a still user costs no search). False:
+    the tracked face's ROI is searched every frame."""
     body_gate: bool = True
     """The body gate (ours): with no face tracked and a torso in the depth of the same frame (a
     seated user, whose face is above the view), the band is searched only every

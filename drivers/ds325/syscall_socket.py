@@ -10,22 +10,25 @@ the same code that runs on the kernel. It exists for the emulated robot
 (``python -m hal_fakes.emulators.robot`` serves the DS325 emulator there); the real robot leaves
 ``syscall_dir`` empty and makes the calls to the kernel (:class:`~drivers.ds325.v4l2.LinuxTransport`).
 
-Memory mapping is where a socket differs from a kernel: the driver's mapped buffers are local
-memory, and a dequeued buffer's bytes arrive with the ``VIDIOC_DQBUF`` answer and are written into
-the buffer the driver mapped before the call returns. A driver that reads a buffer only between
-DQBUF and QBUF, as V4L2 requires, sees exactly what it would see with DMA. ``UVCIOC_CTRL_QUERY``
-carries its ``data`` pointer's bytes both ways, as the UVC driver copies them from and to user
-space.
+Memory is mapped as from a kernel: the answer to ``mmap`` carries the capture buffer's file
+descriptor (a memfd, passed with ``SCM_RIGHTS``), which is mapped shared here, so the camera's
+frames land in the driver's mapping and a ``VIDIOC_DQBUF`` answer is the structure alone: no frame
+bytes cross the socket, as none cross the kernel boundary with DMA. A driver that reads a buffer
+only between DQBUF and QBUF, as V4L2 requires, sees what it would see on the kernel.
+``UVCIOC_CTRL_QUERY`` carries its ``data`` pointer's bytes both ways, as the UVC driver copies
+them from and to user space.
 
 The wire (little-endian): a request is ``u32 length, u8 op`` and the op's fields; an answer is
-``u32 length, i32 errno`` and its payload. A lost connection is ``ENODEV`` for every call, as an
-unplugged USB camera; the next ``open`` connects again (a camera plugged back in).
+``u32 length, i32 errno`` and its payload (an ``mmap`` answer has none, and one descriptor). A
+lost connection is ``ENODEV`` for every call, as an unplugged USB camera; the next ``open``
+connects again (a camera plugged back in).
 """
 
 from __future__ import annotations
 
 import ctypes
 import errno
+import mmap
 import os
 import socket
 import struct
@@ -46,9 +49,8 @@ MMAP_REQUEST = struct.Struct("<iIq")
 WAIT_REQUEST = struct.Struct("<id")
 MAX_REQUEST = 1 << 16
 """Longest request (structures are a few hundred bytes; a path at most 4 KiB)."""
-MAX_ANSWER = 1 << 25
-"""Longest answer: a 1280x720 YUYV frame is 1.8 MB."""
-BUFFER_SIZE = ctypes.sizeof(v4l2.Buffer)
+MAX_ANSWER = 1 << 16
+"""Longest answer: a structure, or an extension-unit query's data (frames never cross)."""
 SOCKET_NAME = "syscalls.sock"
 SYSFS_NAME = "sys"
 
@@ -56,13 +58,6 @@ SYSFS_NAME = "sys"
 def ioctl_size(request: int) -> int:
     """The argument size the request number encodes (``_IOC_SIZE``)."""
     return (request >> 16) & 0x3FFF
-
-
-class LocalBuffer(bytearray):
-    """A buffer the driver maps: filled from the answer of each ``VIDIOC_DQBUF`` of its index."""
-
-    def close(self) -> None:
-        """Unmapping local memory frees nothing."""
 
 
 class SocketTransport:
@@ -75,8 +70,6 @@ class SocketTransport:
         self.sysfs_root = self.directory / SYSFS_NAME
         self._sock: socket.socket | None = None
         self._lock = threading.Lock()
-        self._buffers: dict[tuple[int, int], LocalBuffer] = {}
-        """(fd, mmap offset) -> the driver's mapping, filled on DQBUF."""
 
     # -- the connection --------------------------------------------------------------------
     def _connect(self) -> socket.socket:
@@ -89,23 +82,22 @@ class SocketTransport:
             raise OSError(errno.ENODEV, f"no camera at {self.path}: {exc.strerror or exc}") from exc
         sock.settimeout(None)
         self._sock = sock
-        self._buffers.clear()
         return sock
 
     def _drop(self) -> None:
         sock, self._sock = self._sock, None
         if sock is not None:
             sock.close()
-        self._buffers.clear()
 
     def disconnect(self) -> None:
         """Close the connection (the server closes every fd it had opened for it)."""
         with self._lock:
             self._drop()
 
-    def _call(self, op: int, body: bytes, *, connect: bool = False, dequeue_fd: int | None = None) -> bytes:
-        """One request and its answer; raises OSError with the server's errno. ``dequeue_fd``: a
-        DQBUF answer, whose frame bytes go into the driver's mapping of the buffer it names."""
+    def _call(self, op: int, body: bytes, *, connect: bool = False) -> tuple[bytes, list[int]]:
+        """One request and its answer (payload, descriptors passed with it); raises OSError with
+        the server's errno."""
+        received: list[int] = []
         with self._lock:
             sock = self._sock
             if sock is None:
@@ -114,44 +106,38 @@ class SocketTransport:
                 sock = self._connect()
             try:
                 sock.sendall(HEADER.pack(len(body) + 1, op) + body)
-                length, code = ANSWER.unpack(_recv_exact(sock, ANSWER.size))
+                head, received, _flags, _addr = socket.recv_fds(sock, ANSWER.size, 2)
+                if not head:
+                    raise ConnectionError("the connection closed")
+                length, code = ANSWER.unpack(head + _recv_exact(sock, ANSWER.size - len(head)))
                 if length > MAX_ANSWER:
                     raise ConnectionError(f"an answer of {length} bytes")
-                if dequeue_fd is None or code or length <= BUFFER_SIZE:
-                    payload = _recv_exact(sock, length)
-                else:
-                    payload = _recv_exact(sock, BUFFER_SIZE)
-                    self._fill(sock, dequeue_fd, v4l2.Buffer.from_buffer_copy(payload), length - BUFFER_SIZE)
+                payload = _recv_exact(sock, length)
             except OSError as exc:
+                _close_all(received)
                 self._drop()
                 raise OSError(errno.ENODEV, f"the camera at {self.path} is gone: {exc}") from exc
         if code:
+            _close_all(received)
             raise OSError(code, os.strerror(code))
-        return payload
-
-    def _fill(self, sock: socket.socket, fd: int, buf: v4l2.Buffer, n: int) -> None:
-        """Receive a dequeued frame's ``n`` bytes into the mapping of the buffer at ``buf.m.offset``."""
-        target = self._buffers.get((fd, int(buf.m.offset)))
-        if target is None or n > len(target):
-            raise ConnectionError(f"{n} frame bytes for an unmapped or smaller buffer at offset {buf.m.offset}")
-        view = memoryview(target)
-        got = 0
-        while got < n:
-            k = sock.recv_into(view[got:n])
-            if k == 0:
-                raise ConnectionError("the connection closed")
-            got += k
+        return payload, received
 
     # -- the system calls ------------------------------------------------------------------
+    def _answer(self, op: int, body: bytes, *, connect: bool = False) -> bytes:
+        """The payload of a call whose answer passes no descriptor."""
+        payload, received = self._call(op, body, connect=connect)
+        if received:
+            _close_all(received)
+            raise OSError(errno.EIO, f"the camera at {self.path} passed a descriptor with op {op}")
+        return payload
+
     def open(self, path: str) -> int:
-        answer = self._call(OP_OPEN, os.fsencode(path), connect=True)
+        answer = self._answer(OP_OPEN, os.fsencode(path), connect=True)
         (fd,) = struct.unpack("<i", answer)
         return int(fd)
 
     def close(self, fd: int) -> None:
-        for key in [k for k in self._buffers if k[0] == fd]:
-            del self._buffers[key]
-        self._call(OP_CLOSE, struct.pack("<i", fd))
+        self._answer(OP_CLOSE, struct.pack("<i", fd))
 
     def ioctl(self, fd: int, request: int, arg: v4l2.IoctlArg) -> None:
         size = ctypes.sizeof(arg)
@@ -161,24 +147,29 @@ class SocketTransport:
         if request == v4l2.UVCIOC_CTRL_QUERY:
             query = v4l2.XuControlQuery.from_buffer_copy(raw)
             data = ctypes.string_at(query.data, query.size) if query.data else b""
-            answer = self._call(OP_IOCTL, FD_REQUEST.pack(fd, request) + raw + data)
+            answer = self._answer(OP_IOCTL, FD_REQUEST.pack(fd, request) + raw + data)
             if query.data and len(answer) == query.size:
                 ctypes.memmove(query.data, answer, query.size)  # the control's bytes, copied back
             return
-        dequeue_fd = fd if request == v4l2.VIDIOC_DQBUF else None
-        answer = self._call(OP_IOCTL, FD_REQUEST.pack(fd, request) + raw, dequeue_fd=dequeue_fd)
+        answer = self._answer(OP_IOCTL, FD_REQUEST.pack(fd, request) + raw)
         if len(answer) != size:
             raise OSError(errno.EIO, f"an answer of {len(answer)} bytes to ioctl {request:#x}")
         ctypes.memmove(ctypes.addressof(arg), answer, size)
 
-    def mmap(self, fd: int, length: int, offset: int) -> LocalBuffer:
-        self._call(OP_MMAP, MMAP_REQUEST.pack(fd, length, offset))
-        buffer = LocalBuffer(length)
-        self._buffers[(fd, offset)] = buffer
-        return buffer
+    def mmap(self, fd: int, length: int, offset: int) -> mmap.mmap:
+        """A shared mapping of the camera's buffer: the memfd the answer passes, mapped here."""
+        _, received = self._call(OP_MMAP, MMAP_REQUEST.pack(fd, length, offset))
+        try:
+            if len(received) != 1:
+                raise OSError(errno.EIO, f"the camera at {self.path} answered mmap with {len(received)} descriptors")
+            if os.fstat(received[0]).st_size < length:
+                raise OSError(errno.EIO, f"the camera at {self.path} passed a buffer smaller than {length} bytes")
+            return mmap.mmap(received[0], length, mmap.MAP_SHARED, mmap.PROT_READ | mmap.PROT_WRITE)
+        finally:
+            _close_all(received)  # the mapping holds the pages
 
     def wait_readable(self, fd: int, timeout: float) -> bool:
-        answer = self._call(OP_WAIT, WAIT_REQUEST.pack(fd, max(0.0, timeout)))
+        answer = self._answer(OP_WAIT, WAIT_REQUEST.pack(fd, max(0.0, timeout)))
         return bool(answer[:1] == b"\x01")
 
     def monotonic(self) -> float:
@@ -187,6 +178,11 @@ class SocketTransport:
         camera gone (the driver calls it outside its system-call error handling, as the kernel's
         clock cannot fail)."""
         return time.monotonic()
+
+
+def _close_all(fds: list[int]) -> None:
+    for fd in fds:
+        os.close(fd)
 
 
 def _recv_exact(sock: socket.socket, n: int) -> bytes:

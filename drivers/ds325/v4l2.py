@@ -304,6 +304,10 @@ class LinuxTransport:
 
 
 def errno_name(exc: OSError) -> str:
-    """``"EBUSY (Device or resource busy)"`` for an OSError from a system call."""
+    """``"EBUSY (Device or resource busy)"`` for an OSError from a system call, with the
+    transport's own words after it when they say more than the errno (``"EIO (Input/output
+    error): the camera at DIR answered mmap with 0 descriptors"``)."""
     code = exc.errno or 0
-    return f"{errno.errorcode.get(code, str(code))} ({os.strerror(code)})"
+    name = f"{errno.errorcode.get(code, str(code))} ({os.strerror(code)})"
+    detail = exc.strerror or ""
+    return f"{name}: {detail}" if detail and detail != os.strerror(code) else name

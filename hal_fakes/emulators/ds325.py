@@ -24,10 +24,14 @@ from __future__ import annotations
 
 import ctypes
 import errno
+import os
 import shutil
 import tempfile
+import weakref
 from collections import deque
 from dataclasses import dataclass, field
+from mmap import MAP_SHARED, PROT_READ, PROT_WRITE
+from mmap import mmap as memory_map
 from pathlib import Path
 from types import TracebackType
 from typing import Any, Literal
@@ -51,11 +55,42 @@ from mini_hw.clock import Clock, SimulatedClock
 from mini_hw.devices.camera import CameraInfo
 
 
-class MappedBuffer(bytearray):
-    """A buffer the driver maps: the emulator writes frames into it; ``close`` is munmap."""
+class MappedBuffer:
+    """One capture buffer of the camera: pages of a memfd, into which the emulator writes frames.
 
-    def close(self) -> None:
-        """Unmapping an emulated buffer frees nothing."""
+    The driver maps the same pages, as it maps the kernel's buffers: :meth:`DS325Emulator.mmap`
+    gives an in-process driver a mapping of its own, and the emulator's server process hands the
+    memfd to a driver in another process with ``SCM_RIGHTS``
+    (:mod:`hal_fakes.emulators.ds325_server`), so a dequeued frame moves no bytes across processes,
+    as the kernel's DMA buffers move none. The memfd is closed when the buffer is dropped (a new
+    ``REQBUFS``, ``close``); a driver's mapping stays valid after that, as after the kernel frees
+    its buffers' last reference.
+    """
+
+    def __init__(self, size: int) -> None:
+        fd = os.memfd_create("ds325-capture-buffer", os.MFD_CLOEXEC)
+        try:
+            os.ftruncate(fd, size)
+            self.memory = memory_map(fd, size)
+        except OSError:
+            os.close(fd)
+            raise
+        self.fd = fd
+        """The memfd of the pages, to map again or to pass to another process."""
+        weakref.finalize(self, os.close, fd)
+
+    def __len__(self) -> int:
+        return len(self.memory)
+
+    def __setitem__(self, key: slice, value: bytes) -> None:
+        self.memory[key] = value
+
+    def __getitem__(self, key: slice) -> bytes:
+        return self.memory[key]
+
+    def map(self) -> memory_map:
+        """A new shared mapping of the buffer's pages (what ``mmap(2)`` of the node gives)."""
+        return memory_map(self.fd, len(self.memory), MAP_SHARED, PROT_READ | PROT_WRITE)
 
 
 @dataclass
@@ -191,11 +226,17 @@ class DS325Emulator:
         node.streaming = False
         node.buffers, node.queued, node.done = [], deque(), deque()
 
-    def mmap(self, fd: int, length: int, offset: int) -> MappedBuffer:
+    def mmap(self, fd: int, length: int, offset: int) -> memory_map:
+        """The driver's own mapping of the buffer at ``offset``: the emulator's writes show in it."""
+        return self.buffer(fd, length, offset).map()
+
+    def buffer(self, fd: int, length: int, offset: int) -> MappedBuffer:
+        """The buffer that ``mmap(fd, length, offset)`` maps; EINVAL for an offset or length that
+        no buffer of the node has, as ``mmap(2)`` on a V4L2 node."""
         self._check("mmap")
         node = self._node(fd)
         index = offset // 0x100000
-        if index >= len(node.buffers) or length != len(node.buffers[index]):
+        if offset % 0x100000 or index >= len(node.buffers) or length != len(node.buffers[index]):
             raise OSError(errno.EINVAL, "Invalid argument")
         return node.buffers[index]
 

@@ -9,8 +9,10 @@ driver's :class:`~drivers.ds325.v4l2.V4l2Transport`: the uvcvideo driver and the
 
 The ioctl arguments cross as the kernel copies them (into the structures of
 :mod:`hal_fakes.emulators.ds325_abi`, from the UAPI headers): the structure's bytes (the size the request
-number encodes) in and out, the extension-unit query's ``data`` bytes in and out; a dequeued
-buffer's frame bytes follow the ``VIDIOC_DQBUF`` answer. Each connection is one process's open
+number encodes) in and out, the extension-unit query's ``data`` bytes in and out. The capture
+buffers are shared memory, as the kernel's are: the answer to an ``mmap`` carries the buffer's
+memfd (``SCM_RIGHTS``), the driver maps it, and the emulator's frames land in those pages, so a
+``VIDIOC_DQBUF`` answer is the structure alone. Each connection is one process's open
 files: when it closes (the process ended, even by SIGKILL) its nodes are closed, as the kernel does.
 
 The scene in front of the camera is a user at one of three places (``away``, ``room``: standing
@@ -36,9 +38,8 @@ import threading
 from collections.abc import Sequence
 from pathlib import Path
 
-from hal_fakes.emulators import ds325_uvc as uvc
-from hal_fakes.emulators.ds325 import DS325Emulator, MappedBuffer
-from hal_fakes.emulators.ds325_abi import ARG_TYPES, UvcXuControlQuery, V4l2Buffer, ioctl_size
+from hal_fakes.emulators.ds325 import DS325Emulator
+from hal_fakes.emulators.ds325_abi import ARG_TYPES, UvcXuControlQuery, ioctl_size
 from hal_fakes.emulators.unix_server import UnixServer, run_process, say
 from hal_fakes.world.render import SceneRenderer
 from hal_fakes.world.scene import SceneState
@@ -109,7 +110,6 @@ class SyscallServer:
 
     def _serve(self, conn: socket.socket) -> None:
         fds: set[int] = set()
-        mappings: dict[tuple[int, int], MappedBuffer] = {}
         try:
             while not self.server.stopping.is_set():
                 head = _recv(conn, HEADER.size)
@@ -121,8 +121,13 @@ class SyscallServer:
                 body = _recv(conn, length - 1) if length > 1 else b""
                 if body is None:
                     return
-                code, payload = self._answer(op, body, fds, mappings)
-                conn.sendall(ANSWER.pack(len(payload), code) + payload)
+                code, payload, memfd = self._answer(op, body, fds)
+                answer = ANSWER.pack(len(payload), code) + payload
+                if memfd is None:
+                    conn.sendall(answer)
+                else:  # the buffer's memfd rides on the answer's first byte
+                    sent = socket.send_fds(conn, [answer], [memfd])
+                    conn.sendall(answer[sent:])
         except OSError:
             return
         finally:
@@ -131,17 +136,21 @@ class SyscallServer:
                     with contextlib.suppress(OSError):
                         self.emulator.close(fd)
 
-    def _answer(self, op: int, body: bytes, fds: set[int],
-                mappings: dict[tuple[int, int], MappedBuffer]) -> tuple[int, bytes]:  # fmt: skip
+    def _answer(self, op: int, body: bytes, fds: set[int]) -> tuple[int, bytes, int | None]:
+        """(errno, payload, the memfd an ``mmap`` answer carries)."""
         try:
             with self._lock:
-                return 0, self._call(op, body, fds, mappings)
+                if op == OP_MMAP:
+                    fd, length, offset = MMAP_REQUEST.unpack(body)
+                    self._own(fd, fds)
+                    return 0, b"", self.emulator.buffer(fd, length, offset).fd
+                return 0, self._call(op, body, fds), None
         except OSError as exc:
-            return exc.errno or errno.EIO, b""
+            return exc.errno or errno.EIO, b"", None
         except (struct.error, ValueError, UnicodeDecodeError, KeyError):
-            return errno.EINVAL, b""
+            return errno.EINVAL, b"", None
 
-    def _call(self, op: int, body: bytes, fds: set[int], mappings: dict[tuple[int, int], MappedBuffer]) -> bytes:
+    def _call(self, op: int, body: bytes, fds: set[int]) -> bytes:
         emulator = self.emulator
         if op == OP_OPEN:
             fd = emulator.open(os.fsdecode(body))
@@ -153,16 +162,9 @@ class SyscallServer:
                 raise OSError(errno.EBADF, "Bad file descriptor")
             fds.discard(fd)
             emulator.close(fd)
-            for key in [k for k in mappings if k[0] == fd]:
-                del mappings[key]
             return b""
         if op == OP_IOCTL:
-            return self._ioctl(body, fds, mappings)
-        if op == OP_MMAP:
-            fd, length, offset = MMAP_REQUEST.unpack(body)
-            self._own(fd, fds)
-            mappings[(fd, offset)] = emulator.mmap(fd, length, offset)
-            return b""
+            return self._ioctl(body, fds)
         if op == OP_WAIT:
             fd, timeout = WAIT_REQUEST.unpack(body)
             self._own(fd, fds)
@@ -176,7 +178,7 @@ class SyscallServer:
         if fd not in fds:
             raise OSError(errno.EBADF, "Bad file descriptor")
 
-    def _ioctl(self, body: bytes, fds: set[int], mappings: dict[tuple[int, int], MappedBuffer]) -> bytes:
+    def _ioctl(self, body: bytes, fds: set[int]) -> bytes:
         fd, request = FD_REQUEST.unpack_from(body)
         self._own(fd, fds)
         kind = ARG_TYPES.get(request)
@@ -196,12 +198,7 @@ class SyscallServer:
             self.emulator.ioctl(fd, request, arg)
             return bytes(buffer)[: len(data)]
         self.emulator.ioctl(fd, request, arg)
-        answer = bytes(arg)
-        if isinstance(arg, V4l2Buffer) and request == uvc.VIDIOC_DQBUF:
-            mapped = mappings.get((fd, int(arg.m.offset)))
-            if mapped is not None:  # the frame's bytes, into the driver's mapping of this buffer
-                answer += bytes(mapped[: int(arg.bytesused)])
-        return answer
+        return bytes(arg)
 
 
 def _recv(conn: socket.socket, n: int) -> bytes | None:

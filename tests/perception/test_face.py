@@ -227,6 +227,55 @@ def test_a_face_that_appears_without_changing_the_image_waits_at_most_static_sea
     assert all(hits[9:])
 
 
+def _searches(det: FaceDetector) -> int:
+    return det.full_searches + det.roi_searches
+
+
+def test_a_still_tracked_face_is_held_with_its_boxes_and_searched_again_every_window(
+    renderer: SceneRenderer,
+) -> None:
+    """The hold: a user standing still (the renderer's noise moves no cell by 8 levels) keeps the
+    boxes of the last search, which stay on the face; never more than static_search_every - 1
+    frames in a row go unsearched, and the band is still searched in full every
+    full_search_every frames (a second face is found as soon as without the hold)."""
+    det = FaceDetector(FaceParams(static_search_every=10, full_search_every=15))
+    state = SceneState.far(2.4)
+    truth = renderer.face_box(state)
+    assert truth is not None
+    unsearched_in_a_row, longest, full_at = 0, 0, []
+    for k, color in enumerate(_frames(renderer, state, 0, 60)):
+        before, full_before = _searches(det), det.full_searches
+        boxes = det.detect(color)
+        assert len(boxes) == 1 and iou(boxes[0], truth) > 0.5, (boxes, truth)
+        unsearched_in_a_row = unsearched_in_a_row + 1 if _searches(det) == before else 0
+        longest = max(longest, unsearched_in_a_row)
+        if det.full_searches > full_before:
+            full_at.append(k)
+    assert det.held_frames >= 40
+    assert longest == 9  # then the 10th frame is searched
+    assert full_at == [0, 15, 30, 45]
+
+
+def test_a_face_that_moves_is_searched_not_held(renderer: SceneRenderer) -> None:
+    """A user stepping sideways changes the cells around their face every frame: each frame is
+    searched, and the boxes follow the face."""
+    det = FaceDetector()
+    for k in range(20):
+        state = SceneState.far(2.4, lateral_m=-0.4 + 0.04 * k)
+        truth = renderer.face_box(state)
+        assert truth is not None
+        boxes = det.detect(renderer.render(state, t=k / 30.0, frame_number=k)[0])
+        assert any(iou(b, truth) > 0.5 for b in boxes), (k, boxes, truth)
+    assert det.held_frames == 0 and _searches(det) == 20
+
+
+def test_without_the_hold_a_still_face_is_searched_in_its_roi_every_frame(renderer: SceneRenderer) -> None:
+    det = FaceDetector(FaceParams(hold_unchanged=False))
+    for color in _frames(renderer, SceneState.far(2.4), 0, 30):
+        assert det.detect(color)
+    assert det.held_frames == 0 and det.full_searches == 2 and det.roi_searches == 28
+
+
 @pytest.mark.parametrize("kwargs", [{"change_gate": -1.0}, {"change_gate": 256.0}, {"change_cell_px": 0},
                                     {"track_scale": -1.0}, {"static_search_every": 0}])  # fmt: skip
 def test_bad_gate_params(kwargs: dict[str, object]) -> None:
