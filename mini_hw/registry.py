@@ -45,6 +45,17 @@ def forget_entry_points() -> None:
     _groups.clear()
 
 
+def load_plugin_modules(group: str, *, what: str, error: type[Exception]) -> None:
+    """Import the module each entry point of ``group`` names, in name order, so that the
+    registrations it makes at import run (the DMS's behaviours and learners). A plugin that fails
+    to import is one ``error`` naming it and its module, not a traceback of someone else's code."""
+    for ep in sorted(installed_entry_points(group), key=lambda e: e.name):
+        try:
+            ep.load()
+        except Exception as exc:  # a plugin's own bug: one line naming it
+            raise error(f"{what} plugin {ep.name!r} ({ep.value}) failed to load: {exc}") from exc
+
+
 def all_drivers() -> dict[str, dict[str, str]]:
     """Device kind -> driver name -> ``module:Class``, for every kind (empty where none is installed).
 

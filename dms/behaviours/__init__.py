@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import importlib
 import pkgutil
-from importlib.metadata import entry_points
 
 from dms.behaviours.attract_attention import AttractAttention, AttractParams
 from dms.behaviours.base import Behaviour, Context, Status
@@ -35,6 +34,7 @@ from dms.behaviours.registry import (
     unregister_behaviour,
 )
 from dms.behaviours.sleep import Sleep, SleepParams
+from mini_hw.registry import load_plugin_modules
 
 ENTRY_POINT_GROUP = "dms.behaviours"
 _INFRASTRUCTURE = frozenset({"base", "registry", "play_game", "attract_attention", "sleep"})
@@ -51,11 +51,7 @@ def _load_package_modules() -> None:
 
 
 def _load_entry_points() -> None:
-    for ep in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name):
-        try:
-            ep.load()
-        except Exception as exc:  # a plugin's own bug: one line naming it, not a traceback
-            raise BehaviourPluginError(f"behaviour plugin {ep.name!r} ({ep.value}) failed to load: {exc}") from exc
+    load_plugin_modules(ENTRY_POINT_GROUP, what="behaviour", error=BehaviourPluginError)
 
 
 _load_package_modules()

@@ -15,8 +15,6 @@ does for actions: a new learner is one module that calls :func:`register_learner
 
 from __future__ import annotations
 
-from importlib.metadata import entry_points
-
 from dms.learners.dyna_q_plus import DynaQPlus, DynaQPlusParams
 from dms.learners.params import LearnerParams
 from dms.learners.q import QLearning
@@ -31,6 +29,7 @@ from dms.learners.registry import (
     register_learner,
     unregister_learner,
 )
+from mini_hw.registry import load_plugin_modules
 
 ENTRY_POINT_GROUP = "dms.learners"
 
@@ -40,11 +39,7 @@ class LearnerPluginError(ValueError):
 
 
 def _load_entry_points() -> None:
-    for ep in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name):
-        try:
-            ep.load()
-        except Exception as exc:  # a plugin's own bug: one line naming it, not a traceback
-            raise LearnerPluginError(f"learner plugin {ep.name!r} ({ep.value}) failed to load: {exc}") from exc
+    load_plugin_modules(ENTRY_POINT_GROUP, what="learner", error=LearnerPluginError)
 
 
 _load_entry_points()

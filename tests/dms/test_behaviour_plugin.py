@@ -145,6 +145,7 @@ def test_entry_point_plugins_load_and_a_broken_one_is_named(tmp_path: Path, monk
     from importlib.metadata import EntryPoint
 
     import dms.behaviours as package
+    from mini_hw import registry
 
     (tmp_path / "mini_twirl_plugin.py").write_text(TWIRL_MODULE, encoding="utf-8")
     (tmp_path / "mini_broken_plugin.py").write_text("raise RuntimeError('oops')\n", encoding="utf-8")
@@ -152,10 +153,10 @@ def test_entry_point_plugins_load_and_a_broken_one_is_named(tmp_path: Path, monk
     good = EntryPoint(name="twirl", value="mini_twirl_plugin", group=package.ENTRY_POINT_GROUP)
     bad = EntryPoint(name="broken", value="mini_broken_plugin", group=package.ENTRY_POINT_GROUP)
     try:
-        monkeypatch.setattr(package, "entry_points", lambda group: [good])
+        monkeypatch.setattr(registry, "installed_entry_points", lambda group: (good,))
         package._load_entry_points()
         assert "twirl" in action_names()
-        monkeypatch.setattr(package, "entry_points", lambda group: [bad])
+        monkeypatch.setattr(registry, "installed_entry_points", lambda group: (bad,))
         with pytest.raises(package.BehaviourPluginError, match=r"plugin 'broken' \(mini_broken_plugin\).*oops"):
             package._load_entry_points()
     finally:
