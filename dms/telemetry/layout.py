@@ -2,8 +2,10 @@
 SDK's own layout types (``foxglove.layouts``) so it stays valid for the app.
 
 Left: the drives and the wellbeing as plots, the dominant motivation, the user's position and the
-running action as state transitions. Right: the colour camera with the detector's boxes drawn over
-it, and the latest ``/dms/state`` and ``/dms/q_update`` messages. Regenerate the file with
+running action as state transitions, with, when identification is on, who is in front
+(``/perception/identity.user``) and whom the loop decides for (``loop_user``). Right: the colour
+camera with the detector's boxes drawn over it, and the latest ``/dms/state`` and
+``/dms/q_update`` messages. Regenerate the file with
 ``python -m dms.telemetry.layout > configs/foxglove/mini-layout.json`` (a test checks it is current).
 """
 
@@ -46,6 +48,9 @@ def build_layout(params: DmsParams | None = None) -> str:
                 fl.StateTransitionsSeries(value="/dms/state.dominant", label="dominant"),
                 fl.StateTransitionsSeries(value="/dms/state.user", label="user"),
                 fl.StateTransitionsSeries(value="/dms/state.action", label="action"),
+                # identification on (``--identify``): who is in front, whom the loop decides for
+                fl.StateTransitionsSeries(value="/perception/identity.user", label="in front"),
+                fl.StateTransitionsSeries(value="/perception/identity.loop_user", label="deciding for"),
             ],
         ),
     )

@@ -18,7 +18,8 @@ JSON_TOPICS = {
     "/touch/event", "/voice/segment", "/dms/state", "/dms/q_update",
 }  # fmt: skip
 BUS_TOPICS = JSON_TOPICS | {"/camera/frame", "/perception/detections"}
-FOXGLOVE_CHANNELS = JSON_TOPICS | {"/camera/color", "/camera/depth", "/camera/confidence", "/perception/detections"}
+FOXGLOVE_CHANNELS = JSON_TOPICS | {"/camera/color", "/camera/depth", "/camera/confidence", "/perception/detections",
+                                   "/perception/identity"}  # fmt: skip
 """What Foxglove sees: each frame of /camera/frame becomes three image channels."""
 
 

@@ -26,7 +26,7 @@ def test_shipped_layout_is_the_generated_one() -> None:
 def test_layout_refers_only_to_published_topics() -> None:
     text = LAYOUT.read_text(encoding="utf-8")
     json.loads(text)
-    for used in ("/dms/state", "/dms/q_update", "/camera/color", "/perception/detections"):
+    for used in ("/dms/state", "/dms/q_update", "/camera/color", "/perception/detections", "/perception/identity"):
         assert f'"{used}' in text and used in FOXGLOVE_CHANNELS
 
 
