@@ -6,7 +6,11 @@ paper's Figure 2), so the robot sees the face only while the user is far or appr
 :class:`IdentityVote` therefore
 
 - **identifies a face a few times a second** (``identify_every_s``), not every frame, and once a
-  person is identified only every ``recheck_every_s`` (the cost stays small on the robot);
+  person is identified only every ``recheck_every_s``; and **never above its CPU budget**
+  (``cpu_budget``, a share of one core): each look's own CPU time is measured (the thread's
+  time, around the embedder and the lookup) and the next look waits at least cost / budget
+  seconds on the clock, so the share holds on any machine, loaded or not (a slower one simply
+  looks less often);
 - **votes**: a name is the person's when at least ``min_votes`` of the last ``window`` guesses
   say it and no other answer has as many;
 - **carries the identity along the position track**: the tracked user position (far, sitting,
@@ -24,12 +28,15 @@ paper's Figure 2), so the robot sees the face only while the user is far or appr
 detector calls it for each frame it processes); :meth:`IdentityVote.read_identity` is called by
 the decision loop once per tick with the tracked position and returns the
 :class:`IdentityEstimate` the loop switches users on (at a decision boundary: :mod:`dms.loop`).
-Everything runs on the injected clock's times, so a simulation is reproducible.
+Every time is the injected clock's, so a simulation runs on its own clock; only the spacing of
+looks also follows the CPU each look took (``cpu_time``, :func:`time.thread_time` by default: CPU
+time is no clock's business), as it does on the robot.
 """
 
 from __future__ import annotations
 
 import threading
+import time
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -135,7 +142,9 @@ class IdentityVote:
     ``embedder`` and ``gallery`` are the identifier's (:mod:`dms.perception.identity`);
     ``taken(name)`` says whether a user id is in use (the learning database's users), so a new
     guest never takes a name that has a Q-table; ``on_enrol(name, embeddings)`` stores the
-    embeddings enrolled for a guest or a confirmed user (the learning database).
+    embeddings enrolled for a guest or a confirmed user (the learning database); ``cpu_time()``
+    is the CPU meter each look is measured with (seconds of this thread's CPU; a test gives a
+    fake one).
     """
 
     def __init__(
@@ -146,6 +155,7 @@ class IdentityVote:
         *,
         taken: Callable[[str], bool] | None = None,
         on_enrol: Callable[[str, list[NDArray[np.float32]]], None] | None = None,
+        cpu_time: Callable[[], float] = time.thread_time,
     ) -> None:
         self.embedder = embedder
         self.gallery = gallery
@@ -161,7 +171,17 @@ class IdentityVote:
         self._absent_since: float | None = None
         self._unknown_since: float | None = None
         self._next_due = -float("inf")
+        """When the vote wants its next look (the rates of ``identify_every_s``/``recheck_every_s``)."""
+        self._budget_due = -float("inf")
+        """When the CPU budget allows the next look (the last look's start + its cost / budget)."""
+        self._cpu_time = cpu_time
         self._reverify = False
+        self.settled = False
+        """The person is identified and the last look agreed: the next look is a recheck."""
+        self.cpu_s = 0.0
+        """CPU seconds of all looks so far (embedder and lookup, measured in the looking thread)."""
+        self.last_cpu_s = 0.0
+        """CPU seconds of the last look."""
         self.identified = 0
         """Faces embedded and looked up so far."""
         self.unusable = 0
@@ -173,24 +193,29 @@ class IdentityVote:
     # -- frames ------------------------------------------------------------------------------
     @property
     def next_due(self) -> float:
-        """When the next face will be identified (the rate limit)."""
-        return self._next_due
+        """When the next face will be identified: the vote's rate, never before the CPU budget allows."""
+        return max(self._next_due, self._budget_due)
 
     def wants_frame(self, now: float) -> bool:
-        """Whether a face seen at ``now`` would be identified (the rate limit)."""
-        return now >= self._next_due
+        """Whether a face seen at ``now`` would be identified (the rate limit and the budget)."""
+        return now >= self.next_due
 
     def observe(self, image_bgr: NDArray[np.uint8], boxes: Sequence[Box], now: float) -> IdentityGuess | None:
         """Identify the largest face of a frame taken at ``now`` (when one is due) and vote."""
-        if not boxes or now < self._next_due:
+        if not boxes or now < self.next_due:
             return None
+        cpu0 = self._cpu_time()
         embedding = self.embedder.embed(image_bgr, largest(boxes))
         with self._lock:
-            if embedding is None:
+            guess = self.gallery.nearest(embedding) if embedding is not None else None
+            cost = max(0.0, self._cpu_time() - cpu0)
+            self.cpu_s += cost
+            self.last_cpu_s = cost
+            self._budget_due = now + cost / self.params.cpu_budget
+            if embedding is None or guess is None:
                 self.unusable += 1
                 self._next_due = now + self.params.identify_every_s
                 return None
-            guess = self.gallery.nearest(embedding)
             self.identified += 1
             self._present = True
             self._absent_since = None
@@ -206,10 +231,10 @@ class IdentityVote:
             # after nobody was in front, is looked at again soon).
             if guess.name is not None and guess.name == self._user:
                 self._reverify = False
-            settled = self._user is not None and not self._reverify and (
-                guess.name == self._user or self._source == "tablet"
+            self.settled = (
+                self._user is not None and not self._reverify and (guess.name == self._user or self._source == "tablet")
             )
-            self._next_due = now + (self.params.recheck_every_s if settled else self.params.identify_every_s)
+            self._next_due = now + (self.params.recheck_every_s if self.settled else self.params.identify_every_s)
             return guess
 
     def _tally(self) -> tuple[str | None, int, int]:
@@ -235,7 +260,7 @@ class IdentityVote:
             return
         # The window says unknown: the person is nobody enrolled (or no longer the one we had:
         # the last min_votes faces were all someone the gallery does not know).
-        recent = list(self._guesses)[-p.min_votes:]
+        recent = list(self._guesses)[-p.min_votes :]
         if self._user is not None and any(g.name == self._user for g in recent):
             return  # the carried person still shows up among the last looks
         if self._source != "":
@@ -279,7 +304,8 @@ class IdentityVote:
             if position is UserPosition.ABSENT:
                 if self._absent_since is None:
                     self._absent_since = now
-                    self._reverify = True  # whoever comes next is looked at at once
+                    self._reverify = True  # whoever comes next is looked at at once (budget allowing)
+                    self.settled = False
                     self._next_due = min(self._next_due, now)
                 if now - self._absent_since >= self.params.forget_after_s:
                     self._forget()
@@ -297,7 +323,8 @@ class IdentityVote:
         self._guesses.clear()
         self._embeddings.clear()
         self._unknown_since = None
-        self._next_due = -float("inf")
+        self.settled = False
+        self._next_due = -float("inf")  # the next face at once (the CPU budget still holds)
 
     def _estimate(self) -> IdentityEstimate:
         last = self._guesses[-1] if self._guesses else None
@@ -323,6 +350,7 @@ class IdentityVote:
             self._absent_since = None
             self._enrol(user)
             self._user, self._source = user, "tablet"
+            self.settled = True
             self._next_due = now + self.params.recheck_every_s
 
     def new_guest(self, now: float) -> str:
@@ -340,6 +368,8 @@ class IdentityVote:
 
     def health(self) -> DeviceHealth:
         n = len(self.gallery)
+        looks = self.identified + self.unusable
+        cost = f" ({1000 * self.cpu_s / looks:.0f} ms of CPU a look)" if looks else ""
         return DeviceHealth(True, f"{self.embedder.name}, {n} user{'s' if n != 1 else ''} enrolled; "
-                                  f"{self.identified} faces identified, {self.unusable} unusable, "
+                                  f"{self.identified} faces identified, {self.unusable} unusable{cost}, "
                                   f"{self.guests} new guests")  # fmt: skip

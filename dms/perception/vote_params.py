@@ -19,6 +19,11 @@ class VoteParams:
     """While the person is not identified yet, a face is identified at most this often."""
     recheck_every_s: Annotated[float, Between(0, 3600)] = 15.0
     """Once identified, a visible face is identified again this often (a changed person is seen)."""
+    cpu_budget: Annotated[float, Between(0, 1, open_lo=True)] = 0.10
+    """Identification's share of one core, at most: after a look that took C seconds of CPU (its
+    own thread's time, measured around the embedder and the lookup), the next look waits at least
+    C / cpu_budget seconds, whatever ``identify_every_s`` says (0.1 s of CPU -> 1 s). So the budget
+    holds on any machine: a slower one looks less often."""
     window: Annotated[int, Between(1, 100)] = 5
     """The last N guesses vote."""
     min_votes: Annotated[int, Between(1, 100)] = 3
