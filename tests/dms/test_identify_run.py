@@ -103,8 +103,10 @@ def test_an_enrolled_face_picks_that_user_and_user_pins(
 
     simulate_the_clock(monkeypatch)
     config = tmp_path / "mini.toml"
+    # The CPU budget lifted (a whole core): the looks come at the vote's own 0.3 s, whatever this
+    # machine's speed (the budget's spacing is tests/perception/test_vote_budget.py's).
     config.write_text(FAST_DMS.read_text().replace("[perception]\n", "[perception]\nframe_rate_hz = 10.0\n")
-                      + STANDING_USER)  # fmt: skip
+                      + STANDING_USER + "\n[perception.identity.vote]\ncpu_budget = 1.0\n")  # fmt: skip
     db = tmp_path / "learning.sqlite"
     assert main(["users", "enroll", "Grace", str(face_photo("grace_hopper").path), "--db", str(db)]) == 0
     capsys.readouterr()
