@@ -3,8 +3,11 @@
 Pure functions: a reading in (servo angles, an :class:`~mini_hw.devices.camera.RGBDFrame`, every
 device's :class:`~mini_hw.device.DeviceHealth`), a rosbags message object out, built from the
 message classes of a rosbags type store (``types``: ``typestore.types``, the definitions shipped
-in the package by :mod:`mini_hw.ros2`). rosbags serialises them to CDR; nothing here touches
-Zenoh, so every mapping is tested on its own and every published topic decodes with rosbags.
+in the package by :mod:`mini_hw.ros2`), which rosbags serialises to CDR. The two high-rate streams
+are written as CDR directly instead (:mod:`mini_hw.ros2.cdr`: the same bytes, without rosbags'
+fresh buffer per message): the images (:func:`color_image`, :func:`depth_image`) and the joint
+states (:class:`JointStates`). Nothing here touches Zenoh, so every mapping is tested on its own
+and every published topic decodes with rosbags.
 
 Conventions (REP-103 / REP-104, what ``ros2 topic echo`` and rviz2 expect):
 
@@ -28,6 +31,7 @@ import numpy as np
 import numpy.typing as npt
 
 from mini_hw.device import DeviceHealth
+from mini_hw.ros2.cdr import ImageCdr, JointStateCdr, stamp_parts
 
 Types = Mapping[str, Any]
 """Message classes by ROS type name (``typestore.types`` of a rosbags type store)."""
@@ -38,8 +42,8 @@ DEPTH_FRAME = "camera_depth_optical_frame"
 
 def stamp(types: Types, t: float) -> Any:
     """``builtin_interfaces/msg/Time`` of clock time ``t`` (seconds; negative times clamp to 0)."""
-    ns = max(0, round(t * 1e9))
-    return types["builtin_interfaces/msg/Time"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    sec, nanosec = stamp_parts(t)
+    return types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
 
 
 def header(types: Types, t: float, frame_id: str = "") -> Any:
@@ -55,14 +59,21 @@ def string(types: Types, text: str) -> Any:
 
 
 # -- servos ---------------------------------------------------------------------------------------
-def joint_state(types: Types, t: float, positions_deg: Mapping[str, float]) -> Any:
-    """``sensor_msgs/msg/JointState`` of every joint's present angle (radians), in joint order."""
-    names = list(positions_deg)
-    position = np.radians(np.fromiter((positions_deg[n] for n in names), dtype=np.float64, count=len(names)))
-    empty = np.empty(0, dtype=np.float64)
-    return types["sensor_msgs/msg/JointState"](
-        header=header(types, t), name=names, position=position, velocity=empty, effort=empty
-    )
+class JointStates:
+    """``sensor_msgs/msg/JointState`` CDR of the servos' present angles (radians), in joint order:
+    the template of :class:`~mini_hw.ros2.cdr.JointStateCdr` for the joints read, made again if
+    they change (the 100 Hz stream is neither built as a message object nor walked by rosbags)."""
+
+    def __init__(self) -> None:
+        self._template: JointStateCdr | None = None
+
+    def cdr(self, t: float, positions_deg: Mapping[str, float]) -> bytearray:
+        """The CDR at clock time ``t`` (valid until the next call: publish it at once)."""
+        template = self._template
+        if template is None or template.names != tuple(positions_deg):
+            template = self._template = JointStateCdr(list(positions_deg))
+        degrees = np.fromiter(positions_deg.values(), dtype=np.float64, count=len(template.names))
+        return template.write(*stamp_parts(t), np.radians(degrees))
 
 
 def joint_goals(message: Any) -> tuple[dict[str, float], float | None]:
@@ -90,20 +101,18 @@ def joint_goals(message: Any) -> tuple[dict[str, float], float | None]:
 
 
 # -- camera ---------------------------------------------------------------------------------------
-def color_image(types: Types, t: float, color: npt.NDArray[np.uint8], frame_id: str = COLOR_FRAME) -> Any:
-    """``sensor_msgs/msg/Image`` ``bgr8`` of an (h, w, 3) uint8 BGR image."""
+def color_image(writer: ImageCdr, t: float, color: npt.NDArray[np.uint8], frame_id: str = COLOR_FRAME) -> bytearray:
+    """``sensor_msgs/msg/Image`` ``bgr8`` CDR of an (h, w, 3) uint8 BGR image, written by ``writer``
+    (one copy of the pixels; valid until its next write)."""
     height, width = color.shape[:2]
-    data = np.ascontiguousarray(color).reshape(-1)
-    return types["sensor_msgs/msg/Image"](header=header(types, t, frame_id), height=height, width=width,
-                                          encoding="bgr8", is_bigendian=0, step=width * 3, data=data)  # fmt: skip
+    return writer.write(*stamp_parts(t), frame_id, height, width, "bgr8", width * 3, np.ascontiguousarray(color))
 
 
-def depth_image(types: Types, t: float, depth_mm: npt.NDArray[np.uint16], frame_id: str = DEPTH_FRAME) -> Any:
-    """``sensor_msgs/msg/Image`` ``16UC1`` (millimetres, little-endian) of an (h, w) uint16 depth map."""
+def depth_image(writer: ImageCdr, t: float, depth_mm: npt.NDArray[np.uint16], frame_id: str = DEPTH_FRAME) -> bytearray:
+    """``sensor_msgs/msg/Image`` ``16UC1`` CDR (millimetres, little-endian) of an (h, w) uint16 depth map."""
     height, width = depth_mm.shape
-    data = np.ascontiguousarray(depth_mm, dtype="<u2").reshape(-1).view(np.uint8)
-    return types["sensor_msgs/msg/Image"](header=header(types, t, frame_id), height=height, width=width,
-                                          encoding="16UC1", is_bigendian=0, step=width * 2, data=data)  # fmt: skip
+    data = np.ascontiguousarray(depth_mm, dtype="<u2")
+    return writer.write(*stamp_parts(t), frame_id, height, width, "16UC1", width * 2, data)
 
 
 def camera_info(types: Types, t: float, size: tuple[int, int], fov_deg: tuple[float, float], frame_id: str) -> Any:

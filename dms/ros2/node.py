@@ -37,12 +37,12 @@ from dms.ros2.commands import CommandQueue, Outputs
 from dms.ros2.messages import (
     COLOR_FRAME,
     DEPTH_FRAME,
+    JointStates,
     boolean,
     camera_info,
     color_image,
     depth_image,
     dms_state,
-    joint_state,
     string,
 )
 from dms.ros2.messages import diagnostics as diagnostics_message
@@ -54,6 +54,7 @@ from mini_hw.clock import unix_time_ns
 from mini_hw.devices.camera import RGBDFrame
 from mini_hw.errors import HalError
 from mini_hw.robot import Robot
+from mini_hw.ros2.cdr import ImageCdr, StampedCdr, stamp_parts
 
 log = logging.getLogger("mini.ros2")
 
@@ -111,6 +112,11 @@ class RobotNode:
         self._hri = hri.HriTracker()
         self._speaking = False
         self._last_frame_at: float | None = None
+        self._joint_states = JointStates()
+        self._images = {"color": ImageCdr(), "depth": ImageCdr()}
+        self._infos: dict[str, tuple[Any, StampedCdr]] = {}
+        """Each camera_info's CDR (constant but for its stamp) and what it was made of."""
+        self._frame_lock = threading.Lock()
         self._next: dict[str, float] = {}
         self._failing: dict[str, float] = {}
         self._stop = threading.Event()
@@ -199,11 +205,9 @@ class RobotNode:
         (publisher if publisher is not None else self._pub[topic]).publish(message)
         self.published[topic] = self.published.get(topic, 0) + 1
 
-    def _publish_large(self, topic: str, message: Any) -> None:
-        """An image: the CDR buffer rosbags fills goes to Zenoh as it is (``publish`` would copy
-        the megabytes once more into ``bytes``)."""
-        cdr = self.node.interfaces.store.serialize_cdr(message, message.__msgtype__)
-        self._pub[topic].publish_cdr(cdr.obj)
+    def _publish_cdr(self, topic: str, cdr: bytes | bytearray) -> None:
+        """Already-serialised CDR (:mod:`mini_hw.ros2.cdr`'s writers: the high-rate topics)."""
+        self._pub[topic].publish_cdr(cdr)
         self.published[topic] = self.published.get(topic, 0) + 1
 
     def _watched(self, topic: str) -> bool:
@@ -238,7 +242,7 @@ class RobotNode:
             if name == "joints":
                 if self._watched("/joint_states"):
                     positions = self.robot.servos.positions()
-                    self._publish("/joint_states", joint_state(self.types, self._epoch + now, positions))
+                    self._publish_cdr("/joint_states", self._joint_states.cdr(self._epoch + now, positions))
             elif name == "diagnostics":
                 self._diagnostics(now)
             else:
@@ -346,19 +350,28 @@ class RobotNode:
             return
         last = self._last_frame_at
         if last is not None and frame.timestamp - last < 1.0 / self.options.camera_fps - 1e-3:
-            return
+            return  # beyond --camera-fps, or the same frame again: not converted, not copied
         self._last_frame_at = frame.timestamp
-        info = self.robot.camera.info
         stamp = self._epoch + t
-        for name in watched:
-            if name == "color":
-                image = color_image(self.types, stamp, frame.color)
-                size, fov, frame_id = info.color_size, info.color_fov_deg, COLOR_FRAME
-            else:
-                image = depth_image(self.types, stamp, frame.depth)
-                size, fov, frame_id = info.depth_size, info.depth_fov_deg, DEPTH_FRAME
-            self._publish_large(f"/camera/{name}/image_raw", image)
-            self._publish(f"/camera/{name}/camera_info", camera_info(self.types, stamp, size, fov, frame_id))
+        with self._frame_lock:  # one image buffer per topic: one frame at a time
+            for name in watched:
+                if self._watched(f"/camera/{name}/image_raw"):
+                    writer = self._images[name]
+                    cdr = (color_image(writer, stamp, frame.color) if name == "color"
+                           else depth_image(writer, stamp, frame.depth))  # fmt: skip
+                    self._publish_cdr(f"/camera/{name}/image_raw", cdr)
+                self._publish_cdr(f"/camera/{name}/camera_info", self._camera_info(name, stamp))
+
+    def _camera_info(self, name: str, stamp: float) -> bytearray:
+        """The CDR of ``/camera/<name>/camera_info`` at ``stamp``: rosbags' once per camera info, restamped."""
+        info = self.robot.camera.info
+        made_of = (info.color_size, info.color_fov_deg) if name == "color" else (info.depth_size, info.depth_fov_deg)
+        cached = self._infos.get(name)
+        if cached is None or cached[0] != made_of:
+            message = camera_info(self.types, 0.0, *made_of, COLOR_FRAME if name == "color" else DEPTH_FRAME)
+            cdr = self._pub[f"/camera/{name}/camera_info"].type.serialize(message)
+            cached = self._infos[name] = (made_of, StampedCdr(cdr))
+        return cached[1].write(*stamp_parts(stamp))
 
     def _read_camera(self) -> None:
         """Without the DMS: read frames only while an image topic is watched (the read publishes them)."""

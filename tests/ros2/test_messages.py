@@ -13,16 +13,17 @@ from hypothesis import strategies as st
 
 from dms.ros2 import hri
 from dms.ros2.messages import (
+    JointStates,
     camera_info,
     color_image,
     depth_image,
     diagnostics,
     joint_goals,
-    joint_state,
     stamp,
 )
 from dms.user_position import UserPosition
 from mini_hw.device import DeviceHealth
+from mini_hw.ros2.cdr import ImageCdr, StampedCdr, stamp_parts
 from tests.ros2.types import ros_types
 
 TYPES = ros_types()
@@ -35,12 +36,23 @@ def roundtrip(message: Any) -> Any:
     return store.deserialize_cdr(store.serialize_cdr(message, name), name)
 
 
+def decode(cdr: bytes | bytearray, name: str) -> Any:
+    """rosbags' reading of CDR the node writes directly (:mod:`mini_hw.ros2.cdr`)."""
+    return TYPES.store.deserialize_cdr(bytes(cdr), name)
+
+
 def test_joint_state_is_radians_in_joint_order_and_decodes() -> None:
-    msg = roundtrip(joint_state(TYPES.types, 12.5, {"base": 90.0, "head_pan": -30.0, "left_arm": 0.0}))
+    joint_states = JointStates()
+    angles = {"base": 90.0, "head_pan": -30.0, "left_arm": 0.0}
+    msg = decode(joint_states.cdr(12.5, angles), "sensor_msgs/msg/JointState")
     assert msg.name == ["base", "head_pan", "left_arm"]
     assert np.allclose(msg.position, [math.pi / 2, -math.pi / 6, 0.0])
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (12, 500_000_000)
     assert len(msg.velocity) == 0 and len(msg.effort) == 0
+    # the next reading, of other joints, is written afresh (not into the first joints' template)
+    msg = decode(joint_states.cdr(13.0, {"head_tilt": 45.0}), "sensor_msgs/msg/JointState")
+    assert msg.name == ["head_tilt"] and np.allclose(msg.position, [math.pi / 4])
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id) == (13, 0, "")
 
 
 @given(st.floats(min_value=0, max_value=1e9, allow_nan=False))
@@ -82,13 +94,18 @@ def test_a_malformed_goal_is_one_clear_error(names: list[str], positions: list[f
 def test_colour_is_bgr8_and_depth_16uc1_millimetres() -> None:
     color = np.arange(4 * 6 * 3, dtype=np.uint8).reshape(4, 6, 3)
     depth = np.array([[0, 200, 1500], [65535, 1, 999]], dtype=np.uint16)
-    c = roundtrip(color_image(TYPES.types, 1.0, color))
-    d = roundtrip(depth_image(TYPES.types, 1.0, depth))
+    c = decode(color_image(ImageCdr(), 1.0, color), "sensor_msgs/msg/Image")
+    d = decode(depth_image(ImageCdr(), 1.0, depth), "sensor_msgs/msg/Image")
     assert (c.encoding, c.width, c.height, c.step, c.is_bigendian) == ("bgr8", 6, 4, 18, 0)
     assert np.array_equal(np.frombuffer(c.data, np.uint8).reshape(4, 6, 3), color)
     assert (d.encoding, d.width, d.height, d.step) == ("16UC1", 3, 2, 6)
     assert np.array_equal(np.frombuffer(d.data, "<u2").reshape(2, 3), depth)
     assert c.header.frame_id == "camera_color_optical_frame" and d.header.frame_id == "camera_depth_optical_frame"
+    assert (c.header.stamp.sec, c.header.stamp.nanosec) == (1, 0)
+    # a view of a bigger image (not contiguous) goes out as its own pixels
+    view = np.arange(8 * 12 * 3, dtype=np.uint8).reshape(8, 12, 3)[::2, ::2]
+    v = decode(color_image(ImageCdr(), 2.0, view), "sensor_msgs/msg/Image")
+    assert (v.width, v.height, v.step) == (6, 4, 18) and np.array_equal(v.data.reshape(4, 6, 3), view)
 
 
 def test_camera_info_is_the_pinhole_of_the_field_of_view() -> None:
@@ -98,6 +115,15 @@ def test_camera_info_is_the_pinhole_of_the_field_of_view() -> None:
     assert 2 * math.degrees(math.atan(120 / fy)) == pytest.approx(58.0)
     assert (info.width, info.height, info.k[2], info.k[5], info.k[8]) == (320, 240, 159.5, 119.5, 1.0)
     assert list(info.p[:3]) == [fx, 0.0, 159.5] and info.distortion_model == "plumb_bob"
+
+
+@given(st.floats(min_value=0, max_value=2e9, allow_nan=False))
+def test_camera_info_restamped_is_the_camera_info_of_that_stamp(t: float) -> None:
+    """What the node sends each frame: the CDR of camera_info at 0 s with the frame's stamp written in."""
+    store, name = TYPES.store, "sensor_msgs/msg/CameraInfo"
+    at_zero = store.serialize_cdr(camera_info(TYPES.types, 0.0, (640, 480), (70.0, 55.0), "f"), name)
+    expected = store.serialize_cdr(camera_info(TYPES.types, t, (640, 480), (70.0, 55.0), "f"), name)
+    assert bytes(StampedCdr(at_zero).write(*stamp_parts(t))) == bytes(expected)
 
 
 def test_diagnostics_has_one_status_per_device_ok_error_or_stale_when_absent() -> None:
