@@ -52,7 +52,9 @@ class RawCapture:
 def decode_all(samples: dict[str, list[bytes]], domain: int) -> dict[str, list[Any]]:
     """Each topic's messages decoded by rosbags: its own Jazzy definitions for the standard types,
     the shipped ones for hri_msgs and mini_msgs. The type comes from the key expression
-    (``<domain>/<topic>/<pkg>::msg::dds_::<Name>_/<hash>``)."""
+    (``<domain>/<topic>/<pkg>::msg::dds_::<Name>_/<hash>``). Each payload is also exactly what
+    rosbags serialises for the message it decodes to (the node writes the images, joint states and
+    camera_info without rosbags: ``mini_hw/ros2/cdr.py``)."""
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     store = get_typestore(Stores.ROS2_JAZZY)
@@ -69,6 +71,8 @@ def decode_all(samples: dict[str, list[bytes]], domain: int) -> dict[str, list[A
         msgtype = f"{package}/msg/{name.rstrip('_')}"
         topic = "/" + "/".join(parts[1:-2])
         decoded[topic] = [store.deserialize_cdr(p, msgtype) for p in payloads]
+        for payload, message in zip(payloads, decoded[topic], strict=True):  # the bytes are rosbags' own
+            assert bytes(store.serialize_cdr(message, msgtype, little_endian=True)) == payload, topic
     return decoded
 
 
