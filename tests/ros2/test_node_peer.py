@@ -23,7 +23,15 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore  # noqa: E
 from zenoh_ros2_sdk.attachment import Attachment as SdkAttachment  # noqa: E402
 
 from mini_hw.ros2.attachment import Attachment  # noqa: E402
-from mini_hw.ros2.names import SENSOR_DATA, Durability, EntityKind, QoS, Token, parse_topic_key  # noqa: E402
+from mini_hw.ros2.names import (  # noqa: E402
+    SENSOR_DATA,
+    Durability,
+    EntityKind,
+    History,
+    QoS,
+    Token,
+    parse_topic_key,
+)
 from mini_hw.ros2.node import Node  # noqa: E402
 from mini_hw.ros2.service import ServiceError  # noqa: E402
 from mini_hw.zenoh_session.secret import new_secret  # noqa: E402
@@ -205,6 +213,33 @@ def test_what_we_publish_is_rmw_zenohs_wire_format_and_rosbags_decodes_it(listen
     assert (decoded.width, decoded.height, decoded.encoding, decoded.header.frame_id) == (640, 480, "bgr8",
                                                                                            "camera_color")
     assert decoded.data.tobytes() == pixels
+
+
+def test_a_buffer_overwritten_after_publish_cdr_does_not_change_what_was_sent(listener: Listener, node: Node) -> None:
+    """mini_hw/ros2/cdr.py's writers reuse one buffer from message to message: Zenoh must have copied
+    the payload before ``put`` returns (as zenoh-python 1.x's ``ZBytes`` does for a bytearray)."""
+    from mini_hw.ros2.cdr import ImageCdr
+
+    received: list[bytes] = []
+    arrived = threading.Event()
+    # reliable, keep all: Zenoh blocks rather than drops, so each sample arrives on a loaded machine too
+    publisher = node.create_publisher("/camera/color/image_raw", "sensor_msgs/msg/Image", QoS(history=History.KEEP_ALL))
+    writer = ImageCdr()
+    frames = [np.full((120, 160, 3), value, dtype=np.uint8) for value in (1, 2, 3)]
+    garbage = np.full((120, 160, 3), 255, dtype=np.uint8)
+    with listener.client() as raw:
+        sub = raw.declare_subscriber(publisher.key, lambda s: (received.append(s.payload.to_bytes()), arrived.set()))
+        assert eventually(lambda: _routed(publisher), WAIT_S)
+        sent = []
+        for stamp, frame in enumerate(frames):
+            cdr = writer.write(stamp, 0, "f", 120, 160, "bgr8", 480, frame)
+            sent.append(bytes(cdr))
+            publisher.publish_cdr(cdr)
+            writer.write(99, 0, "f", 120, 160, "bgr8", 480, garbage)  # the same buffer, overwritten at once
+            assert eventually(lambda n=stamp + 1: len(received) >= n, WAIT_S)
+        sub.undeclare()
+    assert received == sent
+    assert [JAZZY.deserialize_cdr(r, "sensor_msgs/msg/Image").data[0] for r in received] == [1, 2, 3]
 
 
 def test_the_sdk_lists_our_topics_and_services_and_our_tokens_follow_the_grammar(listener: Listener) -> None:
