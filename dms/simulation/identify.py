@@ -61,6 +61,30 @@ NO_FACE_BACKOFF_S = 1.0
 out of view for the whole 10 s of the sitting transition)."""
 
 
+SIMULATED_LOOK_CPU_S = 0.10
+"""The CPU one look costs in a simulation (the identifier measured 0.10 s a look on this project's
+2-core machine, ``docs/performance.md``), whatever the machine that runs the simulation."""
+
+
+class ModelledLookCpu:
+    """The vote's CPU meter in a simulation: each look costs ``per_look_s``.
+
+    On the robot the vote meters a look with its thread's real CPU time and spaces the next one
+    by cost / budget; measured here, that spacing, and so every later frame, guess and decision,
+    would follow this machine's speed and load, and a seed would not give the same run on two
+    machines. The vote reads the meter once before and once after each look
+    (:meth:`IdentityVote.observe`), so every second reading adds one look's cost.
+    """
+
+    def __init__(self, per_look_s: float = SIMULATED_LOOK_CPU_S) -> None:
+        self.per_look_s = per_look_s
+        self._readings = 0
+
+    def __call__(self) -> float:
+        self._readings += 1
+        return (self._readings // 2) * self.per_look_s
+
+
 class FaceSampler:
     """Between ticks: a frame from the camera when the vote wants one, its faces, the vote.
 
@@ -197,7 +221,8 @@ def run_identify(
             render_scene(robot.camera, visits, seed=_derive(seed, "camera", "visits"))
         gallery = Gallery.for_embedder(embedder)
         enrol_photographs(embedder, gallery, {n: FACE_ORDER[i] for i, n in enumerate(names)})
-        vote = IdentityVote(embedder, gallery, pp.identity.vote, taken=lambda n: n in book.users)
+        vote = IdentityVote(embedder, gallery, pp.identity.vote, taken=lambda n: n in book.users,
+                            cpu_time=ModelledLookCpu())  # fmt: skip
         who = UserSwitch(vote, ask=TabletAsk(pp.identity.ask))
         decisions: list[Decision] = []
         loop = DmsLoop(robot, source, params, policies=book, user_id=DEFAULT_USER,

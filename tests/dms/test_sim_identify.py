@@ -37,3 +37,45 @@ def test_identify_refuses_an_unknown_guest_profile(tmp_path: Path, capsys: pytes
     code = main(["sim", "users", "--identify", "--guests", "nobody", "--out", str(tmp_path / "u"), "--quiet"])
     err = capsys.readouterr().err
     assert code == 2 and "--guests: unknown profile(s) nobody" in err and len(err.strip().splitlines()) == 1, err
+
+
+class _SlowEmbedder:
+    """The shipped embedder on a slower machine: each embedding burns ``extra_s`` more CPU."""
+
+    def __init__(self, inner: object, extra_s: float) -> None:
+        self.inner, self.extra_s = inner, extra_s
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self.inner, name)
+
+    def embed(self, *args: object, **kwargs: object) -> object:
+        import time
+
+        end = time.thread_time() + self.extra_s
+        while time.thread_time() < end:
+            pass
+        return self.inner.embed(*args, **kwargs)  # type: ignore[attr-defined]
+
+
+@pytest.mark.slow  # two runs of a few simulated minutes: `-m slow`, run by .ci/run
+@needs_identify
+def test_a_seed_gives_the_same_run_on_a_slower_machine(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                      capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+    """The vote spaces its looks by their CPU cost; in a simulation that cost is modelled, not
+    measured, so a machine twice as slow at identifying makes the same decisions."""
+    import dms.simulation.identify as identify
+
+    args = ["sim", "users", "--identify", "--minutes", "4", "--turn-min", "2", "--seed", "3", "--quiet"]
+    assert main([*args, "--out", str(tmp_path / "fast")]) == 0
+    load = identify.load_embedder
+    monkeypatch.setattr(identify, "load_embedder", lambda *a, **k: _SlowEmbedder(load(*a, **k), 0.15))
+    assert main([*args, "--out", str(tmp_path / "slow")]) == 0
+    capsys.readouterr()
+    fast = json.loads((tmp_path / "fast" / "summary.json").read_text())
+    slow = json.loads((tmp_path / "slow" / "summary.json").read_text())
+    for run in (fast, slow):  # what this machine measured, not what the simulation decided
+        for measured in ("wall_s", "cpu_s", "identification_cpu_s"):
+            run.pop(measured, None)
+    assert fast["faces_identified"] > 0
+    assert slow == fast
+
