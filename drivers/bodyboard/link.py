@@ -38,7 +38,13 @@ from drivers.bodyboard.protocol import (
     BodyBoardProtocol,
 )
 from drivers.bodyboard.stats import LinkStats
-from drivers.bodyboard.transport import TRANSPORT_ERRORS, describe, hides_a_closed_connection, open_bus
+from drivers.bodyboard.transport import (
+    TRANSPORT_ERRORS,
+    closed_by_peer,
+    describe,
+    hides_a_closed_connection,
+    open_bus,
+)
 from mini_hw.clock import Clock
 from mini_hw.device import DeviceHealth
 from mini_hw.errors import (
@@ -220,6 +226,10 @@ class BodyBoardLink(FrameHandling, Resource):
                 msg = None
             if msg is not None:
                 self.handle(msg, self.clock.now())
+            elif self._bus is bus and hides_a_closed_connection(self.params) and closed_by_peer(bus):
+                # Nothing came: a closed connection reads as a quiet bus, polled at a whole core
+                # (:mod:`drivers.bodyboard.transport`); lose it now, not at the heartbeat timeout.
+                self._lose(DeviceDisconnectedError(self.name, f"the CAN server {self.where} closed the connection"))
         self.supervise(self.clock.now())
 
     # -- a lost bus ----------------------------------------------------------------------------

@@ -5,11 +5,14 @@ Two habits of python-can's ``socketcand`` client shape this module (python-can 4
 - it retries a refused connection in a busy loop for 10 s, so :func:`open_bus` first probes the
   server with one plain TCP connection and fails at once when nothing listens;
 - when the server closes the connection, its ``recv`` reads ``b""`` and returns "no frame" (it
-  raises nothing: a closed connection looks like a quiet bus), and its ``send`` raises the
-  socket's own ``BrokenPipeError`` / ``ConnectionResetError``, not a ``can.CanError``.
-  :data:`TRANSPORT_ERRORS` is what the link catches around every call into python-can, and
-  :func:`hides_a_closed_connection` says for which interfaces a silent board must also be taken
-  as a possibly lost bus.
+  raises nothing: a closed connection looks like a quiet bus), and busily: the closed socket is
+  always readable, so ``recv(timeout)`` polls it at a whole core until the timeout (the link's
+  reader, calling it again and again, starved the decision loop's thread of its process until
+  the heartbeat timeout). Its ``send`` raises the socket's own ``BrokenPipeError`` /
+  ``ConnectionResetError``, not a ``can.CanError``. :data:`TRANSPORT_ERRORS` is what the link
+  catches around every call into python-can; :func:`closed_by_peer` sees the close itself, after
+  a receive that brought nothing; and :func:`hides_a_closed_connection` says for which interfaces
+  a silent board must also be taken as a possibly lost bus (a server that hangs without closing).
 
 Either way the link reaches the same place: the bus is dropped, reported once, and reopened every
 ``reconnect_interval_s`` (:mod:`drivers.bodyboard.link`).
@@ -43,6 +46,25 @@ def hides_a_closed_connection(params: BodyBoardParams) -> bool:
     address is configured): then a board that stops sending heartbeats is also a reason to reopen
     the bus, since the link cannot tell a dead board from a dead server."""
     return params.host is not None
+
+
+def closed_by_peer(bus: can.BusABC) -> bool:
+    """Whether the server closed ``bus``'s connection (socketcand: the socket reads end of file).
+
+    python-can's socketcand bus keeps its socket private (``_SocketCanDaemonBus__socket``,
+    python-can 4.x, pinned ``<5``) and has no ``fileno()``; a bus without such a socket (another
+    interface, another python-can) is never "closed" here, and the heartbeat timeout still finds a
+    dead server, only later. A peek without waiting: data pending or none yet is an open
+    connection, ``b""`` is the server's close, and a socket error is a lost connection too."""
+    sock = getattr(bus, "_SocketCanDaemonBus__socket", None)
+    if not isinstance(sock, socket.socket):
+        return False
+    try:
+        return sock.recv(1, socket.MSG_PEEK | socket.MSG_DONTWAIT) == b""
+    except (BlockingIOError, InterruptedError):
+        return False
+    except OSError:
+        return True
 
 
 def describe(exc: BaseException) -> str:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import can
 import pytest
 
@@ -312,18 +314,25 @@ def test_a_dead_bus_is_reported_fails_commands_fast_and_is_reopened(
     assert emulator.leds.mouth_level == 3
 
 
+def _on_a_socketcand_server(**timing: float) -> tuple[SocketcandHub, BodyBoardEmulator, BodyBoardLink]:
+    """A socketcand server, the board on it and a link open to it (``timing``: the link's params)."""
+    hub = SocketcandHub().start()
+    host, port = hub.address
+    board = BodyBoardEmulator("can0", interface="socketcand", bus_options={"host": host, "port": port}).start()
+    params = replace(BodyBoardParams(interface="socketcand", channel="can0", host=host, port=port,
+                                     open_timeout_s=WAIT_S), **timing)  # fmt: skip
+    link = BodyBoardLink(params, name="body")
+    link.open()
+    return hub, board, link
+
+
 @pytest.mark.filterwarnings("ignore::pytest.PytestUnhandledThreadExceptionWarning")  # the board's BrokenPipe
 def test_a_socketcand_server_gone_and_back(channel: str) -> None:
     """python-can's socketcand client reads a closed connection as a quiet bus and raises the
     socket's BrokenPipeError on send: the link reports the loss once, fails LED commands fast with a
     HAL error naming the bus, and is back on the server's return, the LED state restored."""
-    hub = SocketcandHub().start()
+    hub, board, link = _on_a_socketcand_server(ack_timeout_s=WAIT_S, heartbeat_timeout_s=0.3, reconnect_interval_s=0.05)
     host, port = hub.address
-    params = BodyBoardParams(interface="socketcand", channel="can0", host=host, port=port, open_timeout_s=WAIT_S,
-                             ack_timeout_s=WAIT_S, heartbeat_timeout_s=0.3, reconnect_interval_s=0.05)  # fmt: skip
-    board = BodyBoardEmulator("can0", interface="socketcand", bus_options={"host": host, "port": port}).start()
-    link = BodyBoardLink(params, name="body")
-    link.open()
     leds = CanLeds(resource=link, name="leds")
     leds.open()
     try:
@@ -345,6 +354,29 @@ def test_a_socketcand_server_gone_and_back(channel: str) -> None:
         assert board.leds.mouth_level == 2
     finally:
         leds.close()
+        link.close()
+        board.stop()
+        hub.stop()
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnhandledThreadExceptionWarning")  # the board's BrokenPipe
+def test_a_closed_socketcand_connection_is_seen_at_once_not_at_the_heartbeat_timeout(channel: str) -> None:
+    """python-can's socketcand client reads a closed connection as a quiet bus, and busily: its
+    ``recv`` polls the readable, empty socket until its timeout, so the link's reader spun at a
+    whole core (starving the decision loop's thread in the same process) until the heartbeat
+    timeout said the board was silent. The link sees the close itself: the bus is lost at once
+    (here the heartbeat timeout is 30 s, and nothing is sent that could fail)."""
+    hub, board, link = _on_a_socketcand_server(heartbeat_timeout_s=30.0, reconnect_interval_s=0.05)
+    touch = CanTouchSensors(resource=link, name="touch")
+    touch.open()
+    try:
+        hub.stop()
+        wait_until(lambda: link.lost is not None, timeout=10.0, what="the closed connection to be seen")
+        assert "closed the connection" in link.lost.message  # type: ignore[union-attr]
+        faults = [f for f in touch.poll_faults() if not f.recovered]
+        assert len(faults) == 1 and isinstance(faults[0].error, DeviceDisconnectedError), faults
+    finally:
+        touch.close()
         link.close()
         board.stop()
         hub.stop()
