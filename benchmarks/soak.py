@@ -38,6 +38,7 @@ from pathlib import Path
 
 import can
 
+from benchmarks.soak_rate import TOLERANCE, RateComparison, decisions_ended
 from drivers.dynamixel.bus import DynamixelBus
 from drivers.dynamixel.codec import CODECS
 from drivers.dynamixel.control_table import X_SERIES
@@ -54,24 +55,29 @@ DEVICE_OF = {"servos": ("servos",), "eye-left": ("eyes",), "eye-right": ("eyes",
 the CAN server they are reached through)."""
 WITHIN_1S = ("bodyboard", "can")
 CAN_DOWN = (24.0, 34.0)
-"""When the socketcand server is down in a cycle (the person away, then sitting down; the database
-locked meanwhile: the same in the control cycles). 10 s: per 5 s span the decisions counted vary
-from 0 to 15, so 5 s spans in 7 cycles could not tell 20 % apart (a run's two rates were 1.78 and
-1.47 a second, the spans' own 0.0-3.1)."""
+"""When the socketcand server is down in a cycle (the person away, then sitting down at 31 s: the
+same script in the control cycles, and nothing else the person does in it: no touch, no word). 10
+s: per 5 s span the decisions counted vary from 0 to 15, so 5 s spans in 7 cycles could not tell
+20 % apart (a run's two rates were 1.78 and 1.47 a second, the spans' own 0.0-3.1)."""
 MIN_GAP_S = 3.0
 """At least this long from a device's return to its next kill (the schedule's gaps are 3-6 s)."""
-RATE_TOLERANCE = 0.2
-"""The decision rate with the CAN server down may differ from the rest by this fraction at most
-(issue 18: "the loop's decision rate unchanged"; the LEDs only decorate every action). The rest is
-the same window of the cycles in which the server stays up (the control: the same person, the
-same other faults), so what the person does at that time is not taken for the bus's effect."""
+RATE_TOLERANCE = TOLERANCE
+"""The loop's pace with the CAN server down may differ from the rest by this fraction at most, and
+its rate too unless within the choices' noise (issue 18: "the loop's decision rate unchanged"; the
+LEDs only decorate every action; :mod:`benchmarks.soak_rate`). The rest is the same window of the
+cycles in which the server stays up (the control: the same person, the same other faults), so what
+the person does at that time is not taken for the bus's effect."""
 """The outages whose devices must be back within 1 s of the emulator's return (touch and LEDs); the
 camera needs its start sequence (82 extension-unit steps, one a depth frame) after it reopens."""
 
 USER_SCHEDULE = ((0.0, "seated"), (10.0, "room"), (13.0, "seated"), (24.0, "away"), (31.0, "seated"), (36.0, "away"))
 """Where the person is from each offset of a cycle on (seconds)."""
 WORLD_EVENTS = ((5.0, "say", "hello Mini, shall we play a game"), (12.0, "touch", "head"),
-                (18.0, "say", "well done"), (28.0, "touch", "belly"))  # fmt: skip
+                (18.0, "say", "well done"), (22.0, "touch", "belly"))  # fmt: skip
+"""What the person does (seconds into a cycle). Nothing in :data:`CAN_DOWN`: a touch there reaches
+the service in the control cycles only (the board cannot report it while the bus is lost), and a
+touch wakes a Sleep, so the two spans' inputs would differ (until 2026-12-18 the belly was touched
+at 28 s)."""
 
 MINI = [sys.executable, "-c", "import sys; from mini_hw.cli import main; sys.exit(main())"]
 
@@ -114,6 +120,8 @@ class SoakReport:
     rate_normal: float = 0.0
     """Decisions a second in the control windows (:data:`CAN_DOWN` of the cycles whose CAN server
     stays up)."""
+    rate: RateComparison = field(default_factory=RateComparison)
+    """The decisions of the outage and control spans, compared (:mod:`benchmarks.soak_rate`)."""
     rate_overall: float = 0.0
     """Decisions a second over the whole run."""
     control_windows: list[tuple[float, float]] = field(default_factory=list)
@@ -137,15 +145,11 @@ class SoakReport:
         """Q-table visits of real actions (not the idle pseudo-action): each a learned decision."""
         return sum(n for (_, a), n in self.visits.items() if a != "none")
 
-    def span_rates(self, windows: list[tuple[float, float]]) -> list[float]:
-        """Decisions a second in each span (how much the rate varies from one span to the next)."""
-        return [_rate_between(self.commits, [w]) for w in windows]
-
     @property
     def rate_unchanged(self) -> bool:
         if not self.control_windows:  # one cycle (the CI test): no control, nothing to compare
             return self.rate_bus_lost > 0
-        return self.rate_normal > 0 and abs(self.rate_bus_lost - self.rate_normal) <= RATE_TOLERANCE * self.rate_normal
+        return self.rate.unchanged
 
     @property
     def faults_injected(self) -> int:
@@ -172,11 +176,9 @@ class SoakReport:
             f"torque after stop {self.torque_after}, tracebacks in the log {self.tracebacks}",
             f"person moved: {', '.join(f'{k} {v}' for k, v in sorted(self.user_moves.items()))}; spoke {self.spoken} "
             f"touched {self.touched}",
-            f"decision rate: {self.rate_bus_lost:.2f}/s while the CAN server is down, {self.rate_normal:.2f}/s in the "
-            f"same window of the other cycles ({'within' if self.rate_unchanged else 'NOT within'} "
-            f"{RATE_TOLERANCE:.0%}); {self.rate_overall:.2f}/s over the run; per span, bus down: "
-            + " ".join(f"{r:.1f}" for r in self.span_rates(self.lost_windows)) + "; control: "
-            + " ".join(f"{r:.1f}" for r in self.span_rates(self.control_windows)),
+            f"decisions a second over the run {self.rate_overall:.2f}",
+            *(self.rate.lines() if self.control_windows else
+              [f"decision rate while the CAN server is down: {self.rate_bus_lost:.2f}/s (one cycle: no control)"]),
             f"learned decisions: {self.decisions_in_db}, Q-table visits of actions {self.visits_of_actions}; "
             f"behaviours that could not run (not learned): "
             + (", ".join(f"{d} {n}" for d, n in sorted(self.could_not_run.items())) or "0")
@@ -190,9 +192,10 @@ class SoakReport:
     @property
     def passed(self) -> bool:
         """The targets: a clean exit, nothing learned lost, every fault reported, every device back
-        (touch and LEDs within 1 s of their emulator's return), torque off at the end; the decision
-        rate with the CAN server down within :data:`RATE_TOLERANCE` of the rest, no behaviour
-        stopped by the LEDs or touch (they decorate), every Q-table visit a counted decision."""
+        (touch and LEDs within 1 s of their emulator's return), torque off at the end; with the CAN
+        server down the loop's pace within :data:`RATE_TOLERANCE` of the control's and its rate
+        too or within 2 standard errors (:mod:`benchmarks.soak_rate`), no behaviour stopped by the
+        LEDs or touch (they decorate), every Q-table visit a counted decision."""
         return (self.exit_code == 0 and self.decisions_in_db == self.decisions_made and self.tracebacks == 0
                 and self.rate_unchanged and self.visits_of_actions == self.decisions_in_db
                 and not any(self.could_not_run.get(d) for d in ("leds", "touch"))
@@ -320,7 +323,9 @@ def run_soak(directory: Path, duration_s: float, *, seed: int = 0, say: Callable
     config.write_text(robot.config_path.read_text() + "\n" + fast[fast.index("[dms]") :])
     db = directory / "learning.sqlite"
     command = [*MINI, "run", "--config", str(config), "--db", str(db), "--user", "soak", "--seed", str(seed),
-               "--save-every", "1"]  # fmt: skip
+               "--save-every", "1", "--log-level", "debug"]  # fmt: skip
+    # --log-level debug: the loop's line at each learned decision (its action and end), which the
+    # rate comparison times (benchmarks.soak_rate); a few hundred lines a minute.
     # --save-every 1: the service writes at least every second, so each database lock meets a write
     # (a game with a seated user who cannot answer on the web tablet can run for longer than a lock).
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -506,27 +511,16 @@ def _read_results(report: SoakReport, log: ServiceLog, out: str, db: Path) -> No
     report.decisions_in_db = int(row[0]) if row else -1
 
 
-def _rate_between(commits: list[tuple[float, int]], windows: list[tuple[float, float]]) -> float:
-    """Decisions a second within ``windows``: each interval between two commits counts where its
-    middle falls."""
-    seconds = decisions = 0.0
-    for (t0, n0), (t1, n1) in zip(commits, commits[1:], strict=False):
-        if any(a <= (t0 + t1) / 2 < b for a, b in windows):
-            seconds += t1 - t0
-            decisions += n1 - n0
-    return decisions / seconds if seconds else 0.0
-
-
 def _decision_rates(report: SoakReport, log: ServiceLog) -> None:
-    """Decisions a second while the CAN server is down, in the same span of the control cycles,
-    and over the run, from the service's ``committed ... decisions=N`` lines (a commit follows each
-    finished decision, and one comes every second: ``--save-every 1``)."""
+    """Decisions a second while the CAN server is down and in the same span of the control cycles,
+    from the loop's line at each learned decision (:mod:`benchmarks.soak_rate`), and over the run
+    from the service's ``committed ... decisions=N`` lines (one comes every second: ``--save-every 1``)."""
+    report.rate = RateComparison.of(decisions_ended(log.lines, "soak"), report.lost_windows, report.control_windows)
+    report.rate_bus_lost, report.rate_normal = report.rate.rate_lost, report.rate.rate_control
     commits = [(t, int(m.group(1))) for t, line in log.lines if (m := re.search(r"committed user=soak decisions=(\d+)",
                                                                                    line))]  # fmt: skip
     report.commits = commits
     if len(commits) < 2:
         return
-    report.rate_normal = _rate_between(commits, report.control_windows)
-    report.rate_bus_lost = _rate_between(commits, report.lost_windows)
     elapsed = commits[-1][0] - commits[0][0]
     report.rate_overall = (commits[-1][1] - commits[0][1]) / elapsed if elapsed > 0 else 0.0
