@@ -2,8 +2,12 @@
 
 Two habits of python-can's ``socketcand`` client shape this module (python-can 4.x):
 
-- it retries a refused connection in a busy loop for 10 s, so :func:`open_bus` first probes the
-  server with one plain TCP connection and fails at once when nothing listens;
+- it retries a refused connection in a busy loop for 10 s (``connect_to_server``), so
+  :func:`open_bus` first probes the server with one plain TCP connection and fails at once when
+  nothing listens, and python-can's own connection is made once (:func:`connect_once`, put in place
+  of its loop): a server dying between the probe and that connection (the link reopens the bus
+  the moment the old connection closes, while a killed server's listener is still closing) made
+  the reader spin at a whole core for the whole 10 s, starving the decision loop's thread;
 - when the server closes the connection, its ``recv`` reads ``b""`` and returns "no frame" (it
   raises nothing: a closed connection looks like a quiet bus), and busily: the closed socket is
   always readable, so ``recv(timeout)`` polls it at a whole core until the timeout (the link's
@@ -25,6 +29,7 @@ import socket
 from typing import Any
 
 import can
+from can.interfaces.socketcand import socketcand as _socketcand
 
 from drivers.bodyboard.params import BodyBoardParams
 from mini_hw.errors import DeviceInitError
@@ -33,6 +38,16 @@ from mini_hw.errors import DeviceInitError
 # raises it to the link, which reports it once as the device's fault in one line (describe()); its
 # own copy would put a traceback in the robot's journal at every lost bus.
 logging.getLogger("can.interfaces.socketcand").setLevel(logging.CRITICAL)
+
+
+def connect_once(sock: socket.socket, host: str, port: int) -> None:
+    """One connection attempt, in place of python-can's ``connect_to_server`` (which retries a
+    refused connection in a busy loop for 10 s): the link reopens a lost bus at its own pace
+    (``reconnect_interval_s``), and a refusal is an :class:`OSError` that :func:`open_bus` reports."""
+    sock.connect((host, port))
+
+
+_socketcand.connect_to_server = connect_once  # python-can 4.x (pinned <5) looks it up at each open
 
 TRANSPORT_ERRORS: tuple[type[Exception], ...] = (can.CanError, OSError, ValueError)
 """What a python-can call can raise when the transport fails: its own errors, and the socket's

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import socket
+import threading
+import time
 from dataclasses import replace
 
 import can
@@ -12,6 +15,7 @@ from drivers.bodyboard.leds import CanLeds
 from drivers.bodyboard.link import BodyBoardLink
 from drivers.bodyboard.params import BodyBoardParams
 from drivers.bodyboard.touch import CanTouchParams, CanTouchSensors
+from drivers.bodyboard.transport import open_bus
 from hal_fakes.emulators.bodyboard import BodyBoardEmulator
 from hal_fakes.emulators.socketcand import SocketcandHub
 from mini_hw.clock import SimulatedClock
@@ -497,3 +501,30 @@ def test_resource_config_mistakes_are_one_line_config_errors(tables: dict[str, o
     with pytest.raises(ConfigError) as info:
         parse_config(tables, source="robot.toml")
     assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def test_a_server_that_dies_between_the_probe_and_the_connection_fails_the_open_at_once() -> None:
+    """The link probes a network bus's server before python-can connects (python-can retries a
+    refused connection in a busy loop for 10 s). A server dying right after the probe (the link
+    reopens the bus the moment the old connection closes, while the killed server's listener is
+    still closing) refused python-can's own connection, and the reader spun for 10 s at a whole
+    core, starving the decision loop: now python-can makes one attempt, and the open fails at once
+    (the link tries again at its own pace)."""
+    listener = socket.create_server(("127.0.0.1", 0))
+    host, port = listener.getsockname()[:2]
+
+    def accept_the_probe_then_die() -> None:
+        probe, _ = listener.accept()
+        probe.close()
+        listener.close()
+
+    dying = threading.Thread(target=accept_the_probe_then_die)
+    dying.start()
+    params = BodyBoardParams(interface="socketcand", channel="can0", host=host, port=port, open_timeout_s=WAIT_S)
+    started = time.monotonic()
+    try:
+        with pytest.raises(DeviceInitError, match="cannot open CAN interface 'socketcand'"):
+            open_bus(params, "body")
+    finally:
+        dying.join(WAIT_S)
+    assert time.monotonic() - started < 5.0  # python-can alone: 10 s of retries
