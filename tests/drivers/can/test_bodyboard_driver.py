@@ -228,6 +228,11 @@ def test_led_state_is_restored_after_the_board_reboots(
     emulator.heartbeat_now()
     emulator.restart()
     wait_until(lambda: leds.restores == 1, what="the restore after the reboot")
+    # The restore is sent without waiting for acknowledgements (from the reader thread): wait for
+    # the board to have processed its last frame, the mouth (a board processes frames in order),
+    # then for the driver to have read the acknowledgements the board sent back. `settle` alone
+    # waits only for the second (CI once found the board still dark).
+    wait_until(lambda: emulator.leds.mouth_level == 5, what="the board to process the restore")
     settle(leds.link, emulator)
     board = emulator.leds
     assert (board.heart, board.heart_bpm, board.left_cheek, board.right_cheek) == (
@@ -250,6 +255,7 @@ def test_a_reboot_right_after_the_previous_boot_is_seen_by_its_boot_count(
     leds.poll_faults()
     emulator.restart()  # the simulated clock did not move: uptime 0 again, as in the last heartbeat
     wait_until(lambda: leds.restores == 1, what="the restore after the reboot")
+    wait_until(lambda: emulator.leds.heart == RGB(255, 0, 0), what="the board to process the restore")
     settle(leds.link, emulator)
     assert (emulator.leds.heart, emulator.leds.heart_bpm) == (RGB(255, 0, 0), 70.0), "the heart is lit again"
     for device in (leds, touch):
@@ -268,6 +274,7 @@ def test_firmware_without_a_boot_count_is_still_seen_rebooting_by_its_uptime(
     settle(leds.link, emulator)
     emulator.restart()
     wait_until(lambda: leds.restores == 1, what="the restore after the reboot")
+    wait_until(lambda: emulator.leds.mouth_level == 7, what="the board to process the restore")
     settle(leds.link, emulator)
     assert emulator.leds.mouth_level == 7
 
@@ -312,8 +319,8 @@ def test_a_dead_bus_is_reported_fails_commands_fast_and_is_reopened(
     wait_until(lambda: recovered(touch, touch_faults), what="touch to be recovered")
     wait_until(lambda: recovered(leds, faults), what="the LEDs to be recovered")
     assert link.stats.reconnects == 1 and leds.restores == 1
+    wait_until(lambda: emulator.leds.heart == RGB(0, 0, 200), what="the board to process the restore")
     settle(link, emulator)
-    assert emulator.leds.heart == RGB(0, 0, 200)
     leds.set_mouth(3)
     assert emulator.leds.mouth_level == 3
 
@@ -353,7 +360,8 @@ def test_a_socketcand_server_gone_and_back(channel: str) -> None:
         board.stop()
         board.start(rejoin=True)  # the board stayed powered: it joins the new server
         wait_until(lambda: any(f.recovered for f in leds.poll_faults()), what="the LEDs back")
-        assert board.leds.heart == RGB(10, 20, 30) and leds.restores == 1
+        wait_until(lambda: board.leds.heart == RGB(10, 20, 30), what="the board to process the restore")
+        assert leds.restores == 1
         leds.set_mouth(2)
         assert board.leds.mouth_level == 2
     finally:
