@@ -163,14 +163,15 @@ def _strip(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 @pytest.mark.slow  # many seconds of wall time: `-m slow`, run by .ci/run
 def test_an_interrupted_sweep_keeps_its_finished_runs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    # Runs 24 times longer than SHORT's (the paper's 370 min): a busy machine may leave this test
-    # unscheduled for a second or two between seeing two finished runs and sending Ctrl-C, and with
-    # 0.1 s runs the sweep had then finished all 20 (CI, 2026-12-18: exit 0, nothing to resume).
-    longer = SPEC.replace('seeds = "3-4"', 'seeds = "0-9"').replace("duration_min = 10", "duration_min = 240")
-    spec = _spec(tmp_path, longer.replace("duration_min = 5", "duration_min = 120"))
+    spec = _spec(tmp_path, SPEC.replace('seeds = "3-4"', 'seeds = "0-9"'))
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "mini_hw.cli", "sim", "sweep", spec, "--out", str(out), "--jobs",
-                             "1", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    # Ctrl-C as at a terminal: a suite started in the background by a non-interactive shell (`.ci/run &`)
+    # has SIGINT ignored, every child inherits that, and Python then keeps it ignored (the sweep ran
+    # to its end and exited 0). The shipped entry point, with SIGINT's default handler put back.
+    terminal = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+                "from mini_hw.cli import main; sys.exit(main())")  # fmt: skip
+    proc = subprocess.Popen([sys.executable, "-c", terminal, "sim", "sweep", spec, "--out", str(out), "--jobs", "1",
+                             "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
     journal = out / "runs.jsonl"
     deadline = time.monotonic() + 300
     while not (journal.exists() and journal.read_bytes().count(b"\n") >= 2):
