@@ -10,7 +10,7 @@ on the Perception of the User*, Sensors 18(8), 2691 (2018), doi:10.3390/s1808269
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Annotated, Any, Literal
 
@@ -20,7 +20,8 @@ from dms.behaviours import BehaviourSpec, action_names, behaviour_specs, default
 from dms.behaviours import PlayGameParams as PlayGameParams
 from dms.behaviours import SleepParams as SleepParams
 from dms.learners import DEFAULT_LEARNER, LearnerParams, learner_names
-from mini_hw.params import Between, FieldError, ParamError, build_params, check_ranges
+from dms.plugin_params import RegisteredParams
+from mini_hw.params import Between, FieldError, check_ranges
 
 StimulusWhen = Literal["user_present", "user_absent", "never"]
 
@@ -208,7 +209,7 @@ class LearningParams:
             raise FieldError("allowed", f"unknown positions {unknown} (known: {', '.join(POSITION_NAMES)})")
 
 
-class BehaviourParams(Mapping[str, Any]):
+class BehaviourParams(RegisteredParams):
     """The ``[dms.behaviours]`` table: the parameters of every registered behaviour, by action.
 
     Built from the registry (:mod:`dms.behaviours.registry`) when it is made, so it also holds the
@@ -217,37 +218,11 @@ class BehaviourParams(Mapping[str, Any]):
     are the same :class:`~dms.behaviours.SleepParams`.
     """
 
-    def __init__(self, values: Mapping[str, Any] | None = None) -> None:
-        specs = behaviour_specs()
-        given = dict(values or {})
-        unknown = sorted(set(given) - set(specs))
-        if unknown:
-            raise ValueError(f"unknown behaviours {unknown} (known: {', '.join(specs)})")
-        self._specs: dict[str, BehaviourSpec] = dict(specs)
-        self._values: dict[str, Any] = {}
-        for action, spec in specs.items():
-            value = given.get(action)
-            if value is None:
-                value = spec.params()
-            elif not isinstance(value, spec.params):
-                raise ValueError(f"behaviours.{action} must be a {spec.params.__name__}, got {type(value).__name__}")
-            self._values[action] = value
+    kind, table = "behaviour", "behaviours"
 
     @classmethod
-    def from_params_table(cls, table: Any, key: str) -> BehaviourParams:
-        """Build from a config table, one sub-table per action (:func:`mini_hw.params.build_params`'s hook)."""
-        if not isinstance(table, Mapping):
-            raise ParamError(key, f"expected a table, got {type(table).__name__} {table!r}")
-        specs = behaviour_specs()
-        values: dict[str, Any] = {}
-        for action, sub in table.items():
-            spec = specs.get(action)
-            if spec is None:
-                raise ParamError(f"{key}.{action}", f"unknown behaviour (known: {', '.join(specs)})")
-            if not isinstance(sub, Mapping):
-                raise ParamError(f"{key}.{action}", f"expected a table, got {type(sub).__name__} {sub!r}")
-            values[action] = build_params(spec.params, sub, prefix=f"{key}.{action}.")
-        return cls(values)
+    def registered(cls) -> Mapping[str, BehaviourSpec]:
+        return behaviour_specs()
 
     def spec(self, action: str) -> BehaviourSpec:
         try:
@@ -255,23 +230,11 @@ class BehaviourParams(Mapping[str, Any]):
         except KeyError:
             raise ValueError(f"unknown action {action!r} (known: {', '.join(self._specs)})") from None
 
-    def __getitem__(self, action: str) -> Any:
-        return self._values[action]
-
     def __getattr__(self, action: str) -> Any:
         values = self.__dict__.get("_values", {})
         if action in values:
             return values[action]
         raise AttributeError(f"no behaviour {action!r} (known: {', '.join(values)})")
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._values)
-
-    def __len__(self) -> int:
-        return len(self._values)
-
-    def __repr__(self) -> str:
-        return f"BehaviourParams({self._values!r})"
 
 
 @dataclass(frozen=True)
