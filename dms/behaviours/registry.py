@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from dms.behaviours.base import Behaviour
+from dms.plugin_registry import SpecRegistry
 from dms.user_position import UserPosition
 from mini_hw.devices import DEVICE_KINDS
 
@@ -87,52 +88,42 @@ class BehaviourSpec:
 
 
 PAPER_ACTIONS: tuple[str, ...] = ("play_game", "attract_attention", "sleep")
-_REGISTRY: dict[str, BehaviourSpec] = {}
-
-
 def _rank(action: str) -> int:
     return PAPER_ACTIONS.index(action) if action in PAPER_ACTIONS else len(PAPER_ACTIONS)
 
 
+_REGISTRY: SpecRegistry[BehaviourSpec] = SpecRegistry("behaviour", rank=_rank, lookup="action")
+"""The paper's actions first, the others in registration order."""
+
+
 def register_behaviour(spec: BehaviourSpec) -> BehaviourSpec:
     """Add ``spec`` (once: registering another behaviour under a taken name is an error)."""
-    existing = _REGISTRY.get(spec.action)
-    if existing is not None and existing != spec:
-        raise ValueError(f"a behaviour named {spec.action!r} is already registered")
-    _REGISTRY[spec.action] = spec
-    # Stable sort: the paper's actions first, the others keep their registration order.
-    ordered = sorted(_REGISTRY.items(), key=lambda item: _rank(item[0]))
-    _REGISTRY.clear()
-    _REGISTRY.update(ordered)
-    return spec
+    return _REGISTRY.add(spec.action, spec)
 
 
 def unregister_behaviour(action: str) -> None:
     """Remove a registered action (tests and plugins that are unloaded); unknown names are ignored."""
-    _REGISTRY.pop(action, None)
+    _REGISTRY.remove(action)
 
 
 def behaviour_specs() -> Mapping[str, BehaviourSpec]:
     """Every registered action, in registration order (a copy)."""
-    return dict(_REGISTRY)
+    return _REGISTRY.copy()
 
 
 def behaviour_spec(action: str) -> BehaviourSpec:
-    try:
-        return _REGISTRY[action]
-    except KeyError:
-        raise ValueError(f"unknown action {action!r} (known: {', '.join(_REGISTRY)})") from None
+    return _REGISTRY.get(action)
 
 
 def action_names() -> tuple[str, ...]:
-    return tuple(_REGISTRY)
+    return _REGISTRY.names()
 
 
 def action_label(action: str) -> str:
     """The report label of ``action`` (``-`` for ``none``, the name itself when unknown)."""
     if action in RESERVED:
         return "-"
-    spec = _REGISTRY.get(action)
+    spec = _REGISTRY.find(action)
     return spec.label if spec is not None else action
 
 

@@ -24,6 +24,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol
 
+from dms.plugin_registry import SpecRegistry
+
 if TYPE_CHECKING:
     from dms.learning import QTable
 
@@ -98,39 +100,28 @@ class LearnerSpec:
 
 DEFAULT_LEARNER = "q"
 """The paper's tabular Q-learning."""
-_REGISTRY: dict[str, LearnerSpec] = {}
+_REGISTRY: SpecRegistry[LearnerSpec] = SpecRegistry("learner", rank=lambda name: name != DEFAULT_LEARNER)
+"""The paper's learner first (whatever order the modules load in), then the others in registration order."""
 
 
 def register_learner(spec: LearnerSpec) -> LearnerSpec:
     """Add ``spec`` (once: registering another learner under a taken name is an error)."""
-    existing = _REGISTRY.get(spec.name)
-    if existing is not None and existing != spec:
-        raise ValueError(f"a learner named {spec.name!r} is already registered")
-    _REGISTRY[spec.name] = spec
-    # Stable sort: the paper's learner first (whatever order the modules load in), then the others
-    # in registration order.
-    ordered = sorted(_REGISTRY.items(), key=lambda item: item[0] != DEFAULT_LEARNER)
-    _REGISTRY.clear()
-    _REGISTRY.update(ordered)
-    return spec
+    return _REGISTRY.add(spec.name, spec)
 
 
 def unregister_learner(name: str) -> None:
     """Remove a registered learner (tests); unknown names are ignored."""
-    _REGISTRY.pop(name, None)
+    _REGISTRY.remove(name)
 
 
 def learner_specs() -> Mapping[str, LearnerSpec]:
     """Every registered learner, in registration order (a copy)."""
-    return dict(_REGISTRY)
+    return _REGISTRY.copy()
 
 
 def learner_spec(name: str) -> LearnerSpec:
-    try:
-        return _REGISTRY[name]
-    except KeyError:
-        raise ValueError(f"unknown learner {name!r} (known: {', '.join(_REGISTRY)})") from None
+    return _REGISTRY.get(name)
 
 
 def learner_names() -> tuple[str, ...]:
-    return tuple(_REGISTRY)
+    return _REGISTRY.names()
