@@ -35,6 +35,14 @@ sleep_move_mean_s = 0.0
 """A user who stands in the room, face to the camera, and never comes closer."""
 
 
+def _robot_file(tmp_path: Path, extra: str = "") -> Path:
+    """The fast DMS config with the camera detector at 10 fps, a user standing in view, ``extra``."""
+    config = tmp_path / "mini.toml"
+    config.write_text(FAST_DMS.read_text().replace("[perception]\n", "[perception]\nframe_rate_hz = 10.0\n")
+                      + STANDING_USER + extra)  # fmt: skip
+    return config
+
+
 def _topic(path: Path, topic: str) -> list[dict]:  # type: ignore[type-arg]
     with path.open("rb") as f:
         return [json.loads(m.data) for _, _, m in make_reader(f).iter_messages(topics=[topic])]
@@ -46,9 +54,7 @@ def test_an_unknown_face_becomes_guest_1_and_the_run_replays_exactly(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     simulate_the_clock(monkeypatch)
-    config = tmp_path / "mini.toml"
-    config.write_text(FAST_DMS.read_text().replace("[perception]\n", "[perception]\nframe_rate_hz = 10.0\n")
-                      + STANDING_USER)  # fmt: skip
+    config = _robot_file(tmp_path)
     db, recording = tmp_path / "learning.sqlite", tmp_path / "run.mcap"
     code = main(["sim-run", "--config", str(config), "--db", str(db), "--identify", "--face", "grace_hopper",
                  "--seed", "3", "--duration", "14", "--log-level", "warning", "--record", str(recording)])  # fmt: skip
@@ -102,11 +108,9 @@ def test_an_enrolled_face_picks_that_user_and_user_pins(
     from hal_fakes.world.faces import face_photo
 
     simulate_the_clock(monkeypatch)
-    config = tmp_path / "mini.toml"
     # The CPU budget lifted (a whole core): the looks come at the vote's own 0.3 s, whatever this
     # machine's speed (the budget's spacing is tests/perception/test_vote_budget.py's).
-    config.write_text(FAST_DMS.read_text().replace("[perception]\n", "[perception]\nframe_rate_hz = 10.0\n")
-                      + STANDING_USER + "\n[perception.identity.vote]\ncpu_budget = 1.0\n")  # fmt: skip
+    config = _robot_file(tmp_path, "\n[perception.identity.vote]\ncpu_budget = 1.0\n")
     db = tmp_path / "learning.sqlite"
     assert main(["users", "enroll", "Grace", str(face_photo("grace_hopper").path), "--db", str(db)]) == 0
     capsys.readouterr()
