@@ -85,9 +85,6 @@ class MappedBuffer:
     def __setitem__(self, key: slice, value: bytes) -> None:
         self.memory[key] = value
 
-    def __getitem__(self, key: slice) -> bytes:
-        return self.memory[key]
-
     def map(self) -> memory_map:
         """A new shared mapping of the buffer's pages (what ``mmap(2)`` of the node gives)."""
         return memory_map(self.fd, len(self.memory), MAP_SHARED, PROT_READ | PROT_WRITE)
