@@ -377,14 +377,19 @@ def test_a_closed_socketcand_connection_is_seen_at_once_not_at_the_heartbeat_tim
     ``recv`` polls the readable, empty socket until its timeout, so the link's reader spun at a
     whole core (starving the decision loop's thread in the same process) until the heartbeat
     timeout said the board was silent. The link sees the close itself: the bus is lost at once
-    (here the heartbeat timeout is 30 s, and nothing is sent that could fail)."""
+    (here the heartbeat timeout is 30 s, and nothing is sent that could fail). A close with unread
+    bytes is a reset, which python-can's ``recv`` raises: lost at once as well."""
     hub, board, link = _on_a_socketcand_server(heartbeat_timeout_s=30.0, reconnect_interval_s=0.05)
     touch = CanTouchSensors(resource=link, name="touch")
     touch.open()
     try:
         hub.stop()
         wait_until(lambda: link.lost is not None, timeout=10.0, what="the closed connection to be seen")
-        assert "closed the connection" in link.lost.message  # type: ignore[union-attr]
+        # The server's close reaches the client as end of file (its FIN) or, when the server
+        # went with bytes unread, as a reset (its RST): either is the connection, never the heartbeat.
+        message = link.lost.message  # type: ignore[union-attr]
+        assert "closed the connection" in message or "Connection reset by peer" in message, message
+        assert "heartbeat" not in message, message
         faults = [f for f in touch.poll_faults() if not f.recovered]
         assert len(faults) == 1 and isinstance(faults[0].error, DeviceDisconnectedError), faults
     finally:
