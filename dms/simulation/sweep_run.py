@@ -1,10 +1,11 @@
 """One run of a sweep, and the executors that run many: in this process, a local process pool, Ray.
 
 :func:`run_one` is the whole of a run: the resolved ``[dms]``/``[sim]`` tables built by the robot
-config's parser (:func:`dms.simulation.sweep_spec.section_config`, then :func:`dms.simulation.experiment.config_params`
-as ``mini sim paper`` does), one :class:`~dms.simulation.sim.Simulation` (the one tick driver,
-:mod:`dms.runtime`), and a row of results. The row depends only on the run's tables, seed and
-perception, never on where it ran: the local pool, Ray and an Optuna study give the same rows
+config's parser (:func:`dms.simulation.sweep_tables.section_config`, then
+:func:`dms.simulation.experiment.config_params` as ``mini sim paper`` does), one
+:class:`~dms.simulation.sim.Simulation` (the one tick driver, :mod:`dms.runtime`), and a row of
+results. The row depends only on the run's tables, seed and perception, never on where it ran:
+the local pool, Ray and an Optuna study give the same rows
 (the timing columns :data:`TIMING_COLUMNS` aside).
 
 Every executor yields rows as runs finish (any order); the caller records each one at once
@@ -34,7 +35,7 @@ TIMING_COLUMNS = ("wall_s", "cpu_s", "worker")
 def run_one(run: Run) -> dict[str, Any]:
     """Run the experiment of ``run`` and return its results (``key`` first, then the metrics)."""
     from dms.simulation.sim import Simulation, matches_paper_policy
-    from dms.simulation.sweep_spec import resolved_params
+    from dms.simulation.sweep_tables import resolved_params
 
     wall0, cpu0 = time.perf_counter(), time.process_time()
     params, sim = resolved_params(run.tables, f"sweep run {run.key}")

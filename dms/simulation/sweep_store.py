@@ -4,7 +4,7 @@
 results, written with a single ``write`` on a file opened ``O_APPEND``, so a line is whole or (if
 the process is killed in the middle of it) torn at the end of the file, where reading skips it.
 A run whose key is in the journal is never run again: the key hashes the run's resolved tables and
-seed (:func:`dms.simulation.sweep_spec.run_key`), so the same directory serves several specs and a
+seed (:func:`dms.simulation.sweep_tables.run_key`), so the same directory serves several specs and a
 changed spec reruns only what changed. Each run's row is a pure function of its key's inputs, so
 the table is the same whether the runs finished in one go or over several interrupted ones.
 

@@ -10,7 +10,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from dms.simulation.sweep_spec import SpecError, parse_path, parse_spec, resolved_params, run_key, set_path
+from dms.simulation.sweep_spec import SpecError, parse_spec
+from dms.simulation.sweep_tables import parse_path, resolved_params, run_key, set_path
 
 FLOATS = st.floats(allow_nan=True, allow_infinity=True, width=64)
 
