@@ -10,10 +10,10 @@ with garbage and bad CRCs on their serial link, floods the CAN bus with frames, 
 learning database's write lock for a few seconds; meanwhile the person sits down in front of the
 camera, stands up, leaves, speaks (espeak-ng into the microphone) and touches the pads, through the
 robot emulator's control actions (what ``mini emu`` does). At the end SIGTERM stops the service.
-:func:`run_soak` returns a :class:`SoakReport` of what was measured: ticks missed, decisions made
-vs decisions in the database, the decision rate while the CAN bus is lost against the rest, the time
-from each device's return to its recovery, faults reported vs injected, the final torque (read over
-the wire) and the final learning state.
+:func:`run_soak` returns a :class:`~benchmarks.soak_report.SoakReport` of what was measured:
+ticks missed, decisions made vs decisions in the database, the decision rate while the CAN bus is
+lost against the rest, the time from each device's return to its recovery, faults reported vs
+injected, the final torque (read over the wire) and the final learning state.
 
 A device's recovery is the time its driver got it back, which the service's recovery line carries
 (``recovered (0.123 s ago)``: the event's own time, before the decision loop logged it between two
@@ -33,12 +33,12 @@ import sys
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import can
 
 from benchmarks.soak_rate import TOLERANCE, RateComparison, decisions_ended
+from benchmarks.soak_report import Outage, SoakReport
 from drivers.dynamixel.bus import DynamixelBus
 from drivers.dynamixel.codec import CODECS
 from drivers.dynamixel.control_table import X_SERIES
@@ -53,7 +53,6 @@ DEVICE_OF = {"servos": ("servos",), "eye-left": ("eyes",), "eye-right": ("eyes",
              "can": ("touch", "leds"), "camera": ("camera",), "microphone": ("voice",)}  # fmt: skip
 """Which robot devices an emulator is (the body board is both the touch pads and the LEDs, and so is
 the CAN server they are reached through)."""
-WITHIN_1S = ("bodyboard", "can")
 CAN_DOWN = (24.0, 34.0)
 """When the socketcand server is down in a cycle (the person away, then sitting down at 31 s: the
 same script in the control cycles, and nothing else the person does in it: no touch, no word). 10
@@ -67,8 +66,6 @@ its rate too unless within the choices' noise (issue 18: "the loop's decision ra
 LEDs only decorate every action; :mod:`benchmarks.soak_rate`). The rest is the same window of the
 cycles in which the server stays up (the control: the same person, the same other faults), so what
 the person does at that time is not taken for the bus's effect."""
-"""The outages whose devices must be back within 1 s of the emulator's return (touch and LEDs); the
-camera needs its start sequence (82 extension-unit steps, one a depth frame) after it reopens."""
 
 USER_SCHEDULE = ((0.0, "seated"), (10.0, "room"), (13.0, "seated"), (24.0, "away"), (31.0, "seated"), (36.0, "away"))
 """Where the person is from each offset of a cycle on (seconds)."""
@@ -80,155 +77,6 @@ touch wakes a Sleep, so the two spans' inputs would differ (until 2026-12-18 the
 at 28 s)."""
 
 MINI = [sys.executable, "-c", "import sys; from mini_hw.cli import main; sys.exit(main())"]
-
-
-@dataclass
-class Outage:
-    emulator: str
-    down_at: float
-    up_at: float | None = None
-    reported: bool = False
-    recovered_after_s: float | None = None
-    """Seconds from the emulator serving again to its device being back (the driver's own time)."""
-    logged_after_s: float | None = None
-    """Seconds from the emulator serving again to the loop logging the device back."""
-
-
-@dataclass
-class SoakReport:
-    duration_s: float
-    cycles: int
-    ticks: int = 0
-    ticks_missed: int = 0
-    decisions_made: int = 0
-    decisions_in_db: int = 0
-    outages: list[Outage] = field(default_factory=list)
-    garbage_bursts: int = 0
-    can_floods: int = 0
-    can_frames_flooded: int = 0
-    db_locks: int = 0
-    db_busy_reported: int = 0
-    exit_code: int | None = None
-    stop_s: float = 0.0
-    torque_after: dict[int, int] = field(default_factory=dict)
-    tracebacks: int = 0
-    log_lines: int = 0
-    user_moves: dict[str, int] = field(default_factory=dict)
-    """How often the person moved to each place in front of the camera."""
-    spoken: int = 0
-    touched: int = 0
-    rate_normal: float = 0.0
-    """Decisions a second in the control windows (:data:`CAN_DOWN` of the cycles whose CAN server
-    stays up)."""
-    rate: RateComparison = field(default_factory=RateComparison)
-    """The decisions of the outage and control spans, compared (:mod:`benchmarks.soak_rate`)."""
-    rate_overall: float = 0.0
-    """Decisions a second over the whole run."""
-    control_windows: list[tuple[float, float]] = field(default_factory=list)
-    """The harness's clock from the offset :data:`CAN_DOWN` starts to the one it ends, in the cycles
-    whose CAN server stays up ..."""
-    lost_windows: list[tuple[float, float]] = field(default_factory=list)
-    commits: list[tuple[float, int]] = field(default_factory=list)
-    """(harness time, decisions) of each commit line of the service."""
-    """... and in the cycles whose CAN server is down then (the same span: its restart is after)."""
-    rate_bus_lost: float = 0.0
-    """Decisions a second while the CAN server is down (the LEDs cannot be driven)."""
-    visits: dict[tuple[str, str], int] = field(default_factory=dict)
-    """Decisions in the database by (user position, action): the Q-table's visit counts."""
-    could_not_run: dict[str, int] = field(default_factory=dict)
-    """Behaviours that could not run (not learned), by the device that stopped them."""
-    decorations_skipped: int = 0
-    """Devices that failed under a behaviour which went on without them (said once per failure)."""
-
-    @property
-    def visits_of_actions(self) -> int:
-        """Q-table visits of real actions (not the idle pseudo-action): each a learned decision."""
-        return sum(n for (_, a), n in self.visits.items() if a != "none")
-
-    @property
-    def rate_unchanged(self) -> bool:
-        if not self.control_windows:  # one cycle (the CI test): no control, nothing to compare
-            return self.rate_bus_lost > 0
-        return self.rate.unchanged
-
-    @property
-    def faults_injected(self) -> int:
-        return len(self.outages) + self.db_locks
-
-    @property
-    def faults_reported(self) -> int:
-        return sum(o.reported for o in self.outages) + min(self.db_busy_reported, self.db_locks)
-
-    def lines(self) -> list[str]:
-        rec = [o.recovered_after_s for o in self.outages if o.recovered_after_s is not None]
-        worst = max(rec) if rec else float("nan")
-        return [
-            f"duration {self.duration_s:.0f} s, {self.cycles} cycles, exit {self.exit_code} after SIGTERM in "
-            f"{self.stop_s:.2f} s",
-            f"ticks {self.ticks}, missed {self.ticks_missed}",
-            f"decisions made {self.decisions_made}, in the database {self.decisions_in_db}",
-            f"outages {len(self.outages)} (reported {sum(o.reported for o in self.outages)}, recovered "
-            f"{len(rec)}); recovery after return: median {sorted(rec)[len(rec) // 2] if rec else float('nan'):.2f} s,"
-            f" worst {worst:.2f} s",
-            f"garbage bursts {self.garbage_bursts}, CAN floods {self.can_floods} ({self.can_frames_flooded} frames), "
-            f"database locks {self.db_locks} (busy reported {self.db_busy_reported})",
-            f"faults injected {self.faults_injected}, reported {self.faults_reported}",
-            f"torque after stop {self.torque_after}, tracebacks in the log {self.tracebacks}",
-            f"person moved: {', '.join(f'{k} {v}' for k, v in sorted(self.user_moves.items()))}; spoke {self.spoken} "
-            f"touched {self.touched}",
-            f"decisions a second over the run {self.rate_overall:.2f}",
-            *(self.rate.lines() if self.control_windows else
-              [f"decision rate while the CAN server is down: {self.rate_bus_lost:.2f}/s (one cycle: no control)"]),
-            f"learned decisions: {self.decisions_in_db}, Q-table visits of actions {self.visits_of_actions}; "
-            f"behaviours that could not run (not learned): "
-            + (", ".join(f"{d} {n}" for d, n in sorted(self.could_not_run.items())) or "0")
-            + f"; went on without a failing decoration: {self.decorations_skipped}",
-            "decisions in the database by user position: " + ", ".join(
-                f"{pos}: " + " ".join(f"{a} {n}" for (p, a), n in sorted(self.visits.items()) if p == pos)
-                for pos in sorted({p for p, _ in self.visits})),
-            *self.recovery_lines(),
-        ]
-
-    @property
-    def passed(self) -> bool:
-        """The targets: a clean exit, nothing learned lost, every fault reported, every device back
-        (touch and LEDs within 1 s of their emulator's return), torque off at the end; with the CAN
-        server down the loop's pace within :data:`RATE_TOLERANCE` of the control's and its rate
-        too or within 2 standard errors (:mod:`benchmarks.soak_rate`), no behaviour stopped by the
-        LEDs or touch (they decorate), every Q-table visit a counted decision."""
-        return (self.exit_code == 0 and self.decisions_in_db == self.decisions_made and self.tracebacks == 0
-                and self.rate_unchanged and self.visits_of_actions == self.decisions_in_db
-                and not any(self.could_not_run.get(d) for d in ("leds", "touch"))
-                and self.faults_reported == self.faults_injected
-                and all(o.recovered_after_s is not None for o in self.outages)
-                and all(o.recovered_after_s < 1.0 for o in self.outages  # type: ignore[operator]
-                        if o.emulator in WITHIN_1S and o.recovered_after_s is not None)
-                and bool(self.torque_after) and not any(self.torque_after.values()))  # fmt: skip
-
-    def decisions_at(self, position: str, action: str | None = None) -> int:
-        return sum(n for (p, a), n in self.visits.items() if p == position and action in (None, a))
-
-    def recovery_lines(self) -> list[str]:
-        """Per emulator: how soon its device was back after it served again, and the slow ones."""
-        out = []
-        for name in sorted({o.emulator for o in self.outages}):
-            times = sorted(o.recovered_after_s for o in self.outages if o.emulator == name
-                           and o.recovered_after_s is not None)  # fmt: skip
-            logged = sorted(o.logged_after_s for o in self.outages if o.emulator == name
-                            and o.logged_after_s is not None)  # fmt: skip
-            missed = sum(o.emulator == name and o.recovered_after_s is None for o in self.outages)
-            unreported = sum(o.emulator == name and not o.reported for o in self.outages)
-            if times:
-                p95 = times[min(len(times) - 1, int(0.95 * len(times)))]
-                slow = sum(t >= 1.0 for t in times)
-                out.append(f"  {name}: n {len(times)}, median {times[len(times) // 2]:.2f} s, p95 {p95:.2f} s, "
-                           f"max {times[-1]:.2f} s, >= 1 s: {slow}; logged by the loop: median "
-                           f"{logged[len(logged) // 2]:.2f} s, max {logged[-1]:.2f} s"
-                           + (f"; NOT recovered: {missed}" if missed else "")
-                           + (f"; NOT reported: {unreported}" if unreported else ""))  # fmt: skip
-            elif missed or unreported:
-                out.append(f"  {name}: NOT recovered: {missed}, NOT reported: {unreported}")
-        return out
 
 
 class ServiceLog:
