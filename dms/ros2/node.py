@@ -139,7 +139,7 @@ class RobotNode:
         self._declare("/commands/refused", "std_msgs/msg/String")
         if "camera" in present:
             for name in ("color", "depth"):
-                self._declare(f"/camera/{name}/image_raw", "sensor_msgs/msg/Image")
+                self._declare(f"/camera/{name}/image_raw", "sensor_msgs/msg/Image", bulk=True)
                 self._declare(f"/camera/{name}/camera_info", "sensor_msgs/msg/CameraInfo")
         if "touch" in present:
             for pad in robot.touch.pads:
@@ -189,8 +189,8 @@ class RobotNode:
             self._camera_thread.join(timeout=3.0)
             self._camera_thread = None
 
-    def _declare(self, topic: str, msgtype: str) -> None:
-        self._pub[topic] = self.node.create_publisher(topic, msgtype)
+    def _declare(self, topic: str, msgtype: str, *, bulk: bool = False) -> None:
+        self._pub[topic] = self.node.create_publisher(topic, msgtype, bulk=bulk)
 
     def _listen(self, name: str, callback: Callable[[float, Any], None]) -> None:
         self._telemetry.append(telemetry.subscribe(lambda topic, t, message: callback(t, message), [name]))

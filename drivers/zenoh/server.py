@@ -132,7 +132,12 @@ class RobotServer:
                 self._declared.append(s.declare_queryable(keys.call_key(r, kind, "*"), self._call_handler(kind)))
                 for topic in ("events", "state", "health", "faults", "frame"):
                     key = keys.topic_key(r, kind, topic)
-                    self._publishers[key] = s.declare_publisher(key, express=topic in ("events", "frame"))
+                    # Camera frames (~3 MB each) go in Zenoh's low-priority queue: when a slow
+                    # client backs the link up, only frames wait or drop, never an event behind
+                    # them (head-of-line blocking; docs/remote.md).
+                    priority = zenoh.Priority.DATA_LOW if topic == "frame" else zenoh.Priority.DATA
+                    self._publishers[key] = s.declare_publisher(key, express=topic in ("events", "frame"),
+                                                                priority=priority)  # fmt: skip
             self._declared.append(s.declare_queryable(keys.status_key(r), self._on_status))
             self._declared.append(s.declare_queryable(keys.clock_key(r), self._on_clock))
             # only the latest DMS state is kept, in Zenoh's ring (a flood of big puts holds one)

@@ -20,6 +20,15 @@ QoS: reliability and history map to Zenoh's reliability and congestion control a
 (``KEEP_ALL`` + ``RELIABLE`` blocks, anything else drops). ``TRANSIENT_LOCAL`` is rmw_zenoh's:
 the publisher is Zenoh's advanced publisher with a cache of ``depth`` samples and publisher
 detection, the subscription an advanced subscriber that queries late-found publishers' caches.
+
+A ``bulk`` publisher (large, high-rate messages: the camera's images) sends at Zenoh's
+``DATA_LOW`` priority, every other one at ``DATA`` (rmw_zenoh's). Each priority has its own
+transmission queue, so a congested image stream (a slow subscriber, a starved CPU) fills only its
+own: a small message behind it is never dropped for it (head-of-line blocking). This is the remedy
+of the ROSCon 2025 rmw_zenoh workshop, which does it in the router's config; here the node does it,
+and any rmw_zenoh subscriber receives either priority. Measured with a subscriber that takes 0.2 s
+a 2.7 MB image (``benchmarks/bench_ros2_priority.py``): 6 of 1,200 small messages dropped at one
+priority, 0 of 1,200 with the images at ``DATA_LOW`` (``docs/ros2_wire.md``).
 """
 
 from __future__ import annotations
@@ -100,14 +109,17 @@ class Publisher(Entity):
     """A topic publisher (see the module docstring)."""
 
     def __init__(self, node: Node, topic: str, msgtype: MessageType, qos: QoS,
-                 on_subscribers: Callable[[int], None] | None) -> None:  # fmt: skip
+                 on_subscribers: Callable[[int], None] | None, bulk: bool = False) -> None:  # fmt: skip
         super().__init__(node, EntityKind.PUBLISHER, topic, msgtype.dds_name, msgtype.type_hash, qos)
         self.type = msgtype
         self.qos = qos
+        self.priority = zenoh.Priority.DATA_LOW if bulk else zenoh.Priority.DATA
+        """Zenoh's transmission priority of the samples (the module docstring: ``bulk``)."""
         self._sequence = 0
         self._lock = threading.Lock()
         block = qos.history == History.KEEP_ALL and qos.reliability == Reliability.RELIABLE
         options: dict[str, Any] = {
+            "priority": self.priority,
             "congestion_control": zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP,
             "reliability": (zenoh.Reliability.BEST_EFFORT if qos.reliability == Reliability.BEST_EFFORT
                             else zenoh.Reliability.RELIABLE),
@@ -265,9 +277,13 @@ class Node:
         return {"sec": sec, "nanosec": nanosec}
 
     def create_publisher(self, topic: str, msgtype: str, qos: QoS = DEFAULT, *,
-                         on_subscribers: Callable[[int], None] | None = None) -> Publisher:  # fmt: skip
+                         on_subscribers: Callable[[int], None] | None = None, bulk: bool = False) -> Publisher:
+        """A publisher of ``msgtype`` on ``topic``; ``bulk`` for large, high-rate messages (images):
+        sent at a lower Zenoh priority, so they never hold up the node's small ones (the module
+        docstring)."""
         _check_qos(qos)
-        return self._add(Publisher(self, self.resolve(topic), self.interfaces.message(msgtype), qos, on_subscribers))
+        message = self.interfaces.message(msgtype)
+        return self._add(Publisher(self, self.resolve(topic), message, qos, on_subscribers, bulk))
 
     def create_subscription(self, topic: str, msgtype: str, callback: Callable[[Any], None],
                             qos: QoS = DEFAULT) -> Subscription:  # fmt: skip

@@ -31,6 +31,8 @@ class RawCapture:
 
     def __init__(self, run: Ros2Run) -> None:
         self.samples: dict[str, list[bytes]] = {}
+        self.priorities: dict[str, set[str]] = {}
+        """The Zenoh priorities each key's samples came at (``str(zenoh.Priority)``: it is not hashable)."""
         self._lock = threading.Lock()
         self.session = zenoh.open(zenoh_config(connect=[f"tcp/127.0.0.1:{run.port}"], secret=run.secret))
         self.sub = self.session.declare_subscriber(f"{run.domain}/**", self._on_sample)
@@ -38,6 +40,7 @@ class RawCapture:
     def _on_sample(self, sample: zenoh.Sample) -> None:
         with self._lock:
             self.samples.setdefault(str(sample.key_expr), []).append(sample.payload.to_bytes())
+            self.priorities.setdefault(str(sample.key_expr), set()).add(str(sample.priority))
 
     def snapshot(self) -> dict[str, list[bytes]]:
         """What arrived so far (samples keep arriving on Zenoh's thread meanwhile)."""
@@ -130,7 +133,7 @@ def test_a_ros2_peer_sees_decodes_and_drives_every_device(monkeypatch: pytest.Mo
                                           for _, m in run.seen.get("/servos/state", [])), 20.0)  # fmt: skip
             goals.publish(header=peer.header(), name=["head_pan"], position=np.array([3.0]), velocity=np.empty(0),
                           effort=np.empty(0))  # fmt: skip
-            refused = subs["/commands/refused"].wait(1)[0].data
+            refused = subs["/commands/refused"].wait(1)[0].data  # behind the images (Publisher's ``bulk``)
             assert refused.startswith("/joint_goals: ") and "head_pan" in refused
             string(peer, "/eyes/expression").publish(data="happy")
             assert eventually(lambda: any("happy" in str(m) for _, m in run.seen.get("/eyes/expression", [])), 20.0)
@@ -144,6 +147,7 @@ def test_a_ros2_peer_sees_decodes_and_drives_every_device(monkeypatch: pytest.Mo
             reply = peer.client("/dms/rest", "std_srvs/srv/Trigger").call()
             assert reply is not None and reply.success, reply
             result["decoded"] = decode_all(raw.snapshot(), run.domain)
+            result["priorities"] = dict(raw.priorities)
         finally:
             raw.close()
 
@@ -158,6 +162,14 @@ def test_a_ros2_peer_sees_decodes_and_drives_every_device(monkeypatch: pytest.Mo
         assert decoded.get(topic), f"rosbags decoded nothing on {topic}: {sorted(decoded)}"
     assert decoded["/joint_states"][0].name == JOINTS
     assert decoded["/humans/voices/tracked"][-1].ids == ["voice1"]
+    # The images go in Zenoh's low-priority queue, every other topic in rmw_zenoh's own: a congested
+    # image stream never makes Zenoh drop a small message queued behind it (a refusal, a touch).
+    by_topic = {"/" + "/".join(key.split("/")[1:-2]): p for key, p in result["priorities"].items() if "/@" not in key}
+    images = {"/camera/color/image_raw", "/camera/depth/image_raw"}
+    assert {t: by_topic[t] for t in images} == dict.fromkeys(images, {str(zenoh.Priority.DATA_LOW)}), by_topic
+    others = {t: p for t, p in by_topic.items() if t not in images}
+    assert "/commands/refused" in others and "/touch/head" in others, sorted(by_topic)
+    assert others == dict.fromkeys(others, {str(zenoh.Priority.DATA)}), others
 
 
 def test_with_the_dms_a_peer_sees_its_state_and_changes_the_user(monkeypatch: pytest.MonkeyPatch,

@@ -77,10 +77,12 @@ def test_an_independent_zenoh_client_sees_the_token_and_the_publications(serve: 
     tokens = [str(r.ok.key_expr) for r in serve.session.liveliness().get("mini/**", timeout=5.0) if r.ok]
     assert "mini/lab-1" in tokens
     seen: dict[str, bytes] = {}
+    priorities: dict[str, set[str]] = {}
     got = threading.Event()
 
     def on_sample(sample: zenoh.Sample) -> None:
         seen[str(sample.key_expr)] = sample.payload.to_bytes()
+        priorities.setdefault(str(sample.key_expr), set()).add(str(sample.priority))  # zenoh.Priority: unhashable
         if "mini/lab-1/camera/frame" in seen and "mini/lab-1/servos/state" in seen and len(seen) > 8:
             got.set()
 
@@ -92,6 +94,10 @@ def test_an_independent_zenoh_client_sees_the_token_and_the_publications(serve: 
     assert json.loads(seen["mini/lab-1/touch/health"])["ok"] is True
     assert set(json.loads(seen["mini/lab-1/servos/state"])["positions"]) >= {"base", "head_pan"}
     assert seen["mini/lab-1/camera/frame"][:4] == b"MRGB"
+    # Frames in Zenoh's low-priority queue, everything else in the default one: a link backed up by
+    # frames never drops an event queued behind them (docs/remote.md).
+    assert priorities.pop("mini/lab-1/camera/frame") == {str(zenoh.Priority.DATA_LOW)}
+    assert priorities == dict.fromkeys(priorities, {str(zenoh.Priority.DATA)}), priorities
 
 
 def test_mini_fleet_lists_the_robot_with_health_and_dms_state(serve: Serve, capsys: pytest.CaptureFixture[str]) -> None:
