@@ -52,7 +52,7 @@ from dms.decisions import (
     OpenDecision,
 )
 from dms.learning import IDLE, NO_MOTIVATION, Learner
-from dms.model import Drive
+from dms.model import Homeostasis
 from dms.params import DmsParams, PhaseParams
 from dms.policy import DEFAULT_USER, PolicyBook, UserLearning
 from dms.records import Tick, UserInput, read_user
@@ -111,15 +111,9 @@ class DmsLoop:
         p = self.params
         self.created_at = self.clock.now()
         """When the drives started (a replay builds its loop at this recorded time)."""
-        self.drives = [Drive(d, self.created_at) for d in p.drives]
-        self._motivation_names = p.motivations
-        self._drive_names = tuple(d.name for d in p.drives)
-        self._levels = tuple(d.activation_level for d in p.drives)
-        self._stimuli = tuple(d.stimulus for d in p.drives)
-        self._when = tuple(d.stimulus_when for d in p.drives)
-        self._lowered_by = tuple(p.lowered_by(i) for i in range(len(p.drives)))
-        self._satiated_by = tuple(p.satiated_by(i) for i in range(len(p.drives)))
-        self._ideal = p.wellbeing_ideal
+        self.homeostasis = Homeostasis(p, self.created_at)
+        """The drives, motivations and wellbeing (:mod:`dms.model`)."""
+        self.drives = self.homeostasis.drives
         self._fixed_phase: PhaseParams | None = None
         self._interrupt_dominant = p.interrupt_on_dominant_change
         self._interrupt_positions = frozenset(p.interrupt_on_positions)
@@ -186,12 +180,12 @@ class DmsLoop:
             self.who.read(now, user.position)
         values = self._update_drives(now, dt)
         self._run_behaviour(now, user, values)
-        motivations, dominant = self._motivate(values, user.present)
+        motivations, dominant = self.homeostasis.motivate(values, user.present)
         if self._state_changed(dominant, user):
             assert self.behaviour is not None
             self.behaviour.reason = "the state changed"
             self._end_behaviour(user.context(self.robot, now), values)
-            motivations, dominant = self._motivate(values, user.present)
+            motivations, dominant = self.homeostasis.motivate(values, user.present)
         self.dominant = dominant
         if self.behaviour is None and self._whose_decision(now, user):
             self._when_free(now, dominant, user, values)
@@ -250,10 +244,7 @@ class DmsLoop:
     def _update_drives(self, now: float, dt: float) -> list[float]:
         behaviour = self.behaviour
         lowering = behaviour.action if (behaviour is not None and behaviour.lowering) else None
-        values = [
-            drive.advance(now, dt, lowering is not None and lowering in lowered_by)
-            for drive, lowered_by in zip(self.drives, self._lowered_by, strict=True)
-        ]
+        values = self.homeostasis.advance(now, dt, lowering)
         if self.advance_schedule and self._fixed_phase is None and dt > 0:
             self._learning.schedule.advance(dt)
         return values
@@ -262,8 +253,7 @@ class DmsLoop:
         behaviour = self.behaviour
         if behaviour is None:
             return
-        rested = all(v == 0.0 for v, lb in zip(values, self._lowered_by, strict=True) if behaviour.action in lb)
-        ctx = user.context(self.robot, now, rested)
+        ctx = user.context(self.robot, now, self.homeostasis.rested(behaviour.action, values))
         try:
             status = behaviour.tick(ctx)
         except HalError as exc:
@@ -313,7 +303,7 @@ class DmsLoop:
         elif self.pending is not None:
             self.pending = None  # the pending decision's motivation is gone
         else:
-            self._no_dominant.free(now, user.position, self._ideal - sum(values))
+            self._no_dominant.free(now, user.position, self.homeostasis.wellbeing(values))
 
     def _record(self, now: float, motivations: tuple[float, ...], dominant: str | None) -> Tick:
         behaviour = self.behaviour
@@ -325,33 +315,16 @@ class DmsLoop:
             dominant,
             self.position,
             behaviour.action if behaviour is not None else None,
-            100.0 * (self._ideal - sum(d.value for d in self.drives)) / self._ideal,
+            self.homeostasis.wellbeing_pct(),
         )
         if self.who is not None:
             self.who.publish(now, self.user_id)
         if DMS_STATE.subscribed:  # the one place a tick leaves the loop for the telemetry
-            DMS_STATE.publish(now, state_message(record, self._drive_names, self._motivation_names, self.user_id))
+            body = self.homeostasis
+            DMS_STATE.publish(now, state_message(record, body.drive_names, body.motivation_names, self.user_id))
         return record
 
     # -- internals ---------------------------------------------------------------------------
-    def _motivate(self, values: list[float], user_present: bool) -> tuple[tuple[float, ...], str | None]:
-        motivations = []
-        best = -1
-        best_m = 0.0
-        for i, value in enumerate(values):
-            if value < self._levels[i]:
-                motivations.append(0.0)
-                continue
-            when = self._when[i]
-            if (when == "user_present" and user_present) or (when == "user_absent" and not user_present):
-                m = value + self._stimuli[i]
-            else:
-                m = value
-            motivations.append(m)
-            if best < 0 or m > best_m:
-                best, best_m = i, m
-        return tuple(motivations), (self._motivation_names[best] if best >= 0 else None)
-
     def _absorb(self, exc: HalError) -> None:
         self.fault_count += 1
         self.faults.append(exc)
@@ -363,7 +336,7 @@ class DmsLoop:
         behaviour.outputs = self.outputs
         ctx = user.context(self.robot, now)
         self.behaviour = behaviour
-        self._open = OpenDecision((dominant, user.position.value), action, now, self._ideal - sum(values))
+        self._open = OpenDecision((dominant, user.position.value), action, now, self.homeostasis.wellbeing(values))
         try:
             behaviour.start(ctx)
         except HalError as exc:
@@ -381,10 +354,7 @@ class DmsLoop:
         except HalError as exc:
             self._absorb(exc)
         if behaviour.completed:
-            for i, satiated_by in enumerate(self._satiated_by):
-                if behaviour.action in satiated_by:
-                    self.drives[i].satiate(ctx.now)
-                    values[i] = 0.0
+            self.homeostasis.satiate(behaviour.action, ctx.now, values)
         opened = self._open
         self._open = None
         error, self._behaviour_error = self._behaviour_error, None
@@ -396,7 +366,7 @@ class DmsLoop:
         self.unavailable.ran(behaviour.action)
         if opened is None:
             return
-        _, next_dominant = self._motivate(values, ctx.position is not UserPosition.ABSENT)
+        _, next_dominant = self.homeostasis.motivate(values, ctx.position is not UserPosition.ABSENT)
         if next_dominant is None and self._no_dominant.defer(opened, behaviour.completed, behaviour.reason):
             return  # no state to bootstrap from: learned at the next decision
         next_state = (next_dominant, ctx.position.value)
@@ -412,7 +382,7 @@ class DmsLoop:
         reason: str,
     ) -> None:
         """Learn the transition of ``opened`` toward ``next_state`` (reward: the wellbeing change)."""
-        reward = (self._ideal - sum(values)) - opened.wellbeing
+        reward = self.homeostasis.wellbeing(values) - opened.wellbeing
         learning = self._learning
         phase = self.phase
         if opened.action != IDLE:

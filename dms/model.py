@@ -10,13 +10,17 @@ the robot and 10,000 times faster in simulation, and Hypothesis can check it dir
 - The dominant motivation is the highest among those whose drive is at or above its activation
   level; ties go to the one declared first; ``None`` when no drive is active.
 - ``Wb = Wb_ideal - sum(D)`` (Equation (2)); as a percentage ``100 * Wb / Wb_ideal``.
+
+:class:`Homeostasis` is all of it for one robot, what the decision loop runs each tick; the
+functions below it state the equations one at a time, the oracle the property tests check the
+loop's ticks against (:mod:`dms.testing`, :mod:`dms.simulation.testing`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
-from dms.params import DriveParams
+from dms.params import DmsParams, DriveParams
 
 
 class Drive:
@@ -86,6 +90,70 @@ class Drive:
 
     def __repr__(self) -> str:
         return f"Drive({self.params.name}={self.value:.2f}, hold_until={self.hold_until:.1f})"
+
+
+class Homeostasis:
+    """The robot's drives together: their course over time (lowered while the action that lowers
+    one runs), the motivations and the dominant one (Equation (1)), satiation by a completed
+    action, and wellbeing (Equation (2)). The per-drive parameters are read once into tuples: this
+    runs at every tick of every simulated run."""
+
+    def __init__(self, params: DmsParams, start: float) -> None:
+        self.drives = [Drive(d, start) for d in params.drives]
+        self.drive_names = tuple(d.name for d in params.drives)
+        self.motivation_names = params.motivations
+        self.ideal = params.wellbeing_ideal
+        """``Wb_ideal``: the sum of the drives' maxima."""
+        self._levels = tuple(d.activation_level for d in params.drives)
+        self._stimuli = tuple(d.stimulus for d in params.drives)
+        self._when = tuple(d.stimulus_when for d in params.drives)
+        self._lowered_by = tuple(params.lowered_by(i) for i in range(len(params.drives)))
+        self._satiated_by = tuple(params.satiated_by(i) for i in range(len(params.drives)))
+
+    def advance(self, now: float, dt: float, lowering: str | None) -> list[float]:
+        """Every drive over ``(now - dt, now]``, with ``lowering`` the running action that lowers
+        drives (None: none runs); the new values."""
+        return [drive.advance(now, dt, lowering is not None and lowering in lowered_by)
+                for drive, lowered_by in zip(self.drives, self._lowered_by, strict=True)]  # fmt: skip
+
+    def rested(self, action: str, values: Sequence[float]) -> bool:
+        """Whether every drive ``action`` lowers is at 0 (the end of a Sleep)."""
+        return all(v == 0.0 for v, lb in zip(values, self._lowered_by, strict=True) if action in lb)
+
+    def motivate(self, values: Sequence[float], user_present: bool) -> tuple[tuple[float, ...], str | None]:
+        """The motivations of the drives at ``values`` (Equation (1)) and the dominant one's name:
+        the highest active, the first declared on a tie, None when no drive is active."""
+        motivations = []
+        best = -1
+        best_m = 0.0
+        for i, value in enumerate(values):
+            if value < self._levels[i]:
+                motivations.append(0.0)
+                continue
+            when = self._when[i]
+            if (when == "user_present" and user_present) or (when == "user_absent" and not user_present):
+                m = value + self._stimuli[i]
+            else:
+                m = value
+            motivations.append(m)
+            if best < 0 or m > best_m:
+                best, best_m = i, m
+        return tuple(motivations), (self.motivation_names[best] if best >= 0 else None)
+
+    def satiate(self, action: str, now: float, values: list[float]) -> None:
+        """A completed ``action`` satiates the drives it resets (their ``values`` set to 0 too)."""
+        for i, satiated_by in enumerate(self._satiated_by):
+            if action in satiated_by:
+                self.drives[i].satiate(now)
+                values[i] = 0.0
+
+    def wellbeing(self, values: Sequence[float]) -> float:
+        """Equation (2) at ``values``, in drive points."""
+        return self.ideal - sum(values)
+
+    def wellbeing_pct(self) -> float:
+        """Wellbeing now, as a percentage of ``Wb_ideal``."""
+        return 100.0 * (self.ideal - sum(d.value for d in self.drives)) / self.ideal
 
 
 def motivation_intensity(drive: float, activation_level: float, stimulus: float) -> float:

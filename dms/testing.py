@@ -10,7 +10,8 @@ drives::
     TestMyDrives = drive_machine(DmsParams(drives=my_drives)).TestCase
 
 or let Hypothesis draw the parameters too (:func:`dms_params`). The machine advances the drives by
-random time steps with or without the lowering action, satiates them at random moments and checks
+random time steps with or without the lowering action, satiates them at random moments (one
+drive, or those a completed action resets) and checks
 after every step what the paper states (sections 4 and 6.1.1):
 
 - every drive stays within ``[0, maximum]``;
@@ -31,7 +32,7 @@ from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, invariant, rule
 
 from dms.behaviours import action_names
-from dms.model import Drive, dominant_index, motivation_intensity, stimulus_for, wellbeing, wellbeing_pct
+from dms.model import Homeostasis, dominant_index, motivation_intensity, stimulus_for, wellbeing, wellbeing_pct
 from dms.params import DmsParams, DriveParams
 
 TOL = 1e-6
@@ -85,7 +86,9 @@ class DriveMachine(RuleBasedStateMachine):
     def __init__(self) -> None:
         super().__init__()
         self.now = 0.0
-        self.drives = [Drive(d, self.now) for d in self.params.drives]
+        self.body = Homeostasis(self.params, self.now)
+        """What the decision loop runs; the paper's equations (:mod:`dms.model`'s functions) check it."""
+        self.drives = self.body.drives
         self.user_present = False
 
     @rule(dt=time_steps, lowering=st.sampled_from([None, *action_names()]))
@@ -93,10 +96,12 @@ class DriveMachine(RuleBasedStateMachine):
         before = [(d.value, d.hold_until) for d in self.drives]
         start = self.now
         self.now += dt
+        values = self.body.advance(self.now, dt, lowering)
         for i, (drive, (value, hold)) in enumerate(zip(self.drives, before, strict=True)):
             p = drive.params
             low = lowering is not None and lowering in self.params.lowered_by(i)
-            new = drive.advance(self.now, dt, low)
+            new = values[i]
+            assert new == drive.value
             if low:
                 expected = max(0.0, value - p.fall_per_s * dt)
                 assert math.isclose(new, expected, abs_tol=TOL), (p.name, new, expected)
@@ -113,6 +118,18 @@ class DriveMachine(RuleBasedStateMachine):
         drive.satiate(self.now)
         assert drive.value == 0.0
         assert drive.hold_until == self.now + drive.params.satisfaction_s
+
+    @rule(action=st.sampled_from(action_names()))
+    def complete(self, action: str) -> None:
+        """``action`` completed: exactly the drives it resets go to 0 and hold there."""
+        before = [d.value for d in self.drives]
+        values = list(before)
+        self.body.satiate(action, self.now, values)
+        for i, drive in enumerate(self.drives):
+            if action in self.params.satiated_by(i):
+                assert drive.value == values[i] == 0.0 and drive.hold_until == self.now + drive.params.satisfaction_s
+            else:
+                assert drive.value == values[i] == before[i], (drive, action)
 
     @rule(present=st.booleans())
     def user(self, present: bool) -> None:
@@ -140,6 +157,9 @@ class DriveMachine(RuleBasedStateMachine):
         else:
             assert dom in active
             assert all(ms[dom] >= ms[i] for i in active)
+        shipped, dominant = self.body.motivate(values, self.user_present)
+        assert list(shipped) == ms, (shipped, ms)
+        assert dominant == (None if dom is None else self.params.motivations[dom]), (dominant, dom)
 
     @invariant()
     def wellbeing_identity(self) -> None:
@@ -149,6 +169,8 @@ class DriveMachine(RuleBasedStateMachine):
         pct = wellbeing_pct(values, ideal)
         assert -TOL <= pct <= 100.0 + TOL
         assert math.isclose(pct, 100.0 * wellbeing(values, ideal) / ideal, abs_tol=TOL)
+        assert self.body.wellbeing(values) == wellbeing(values, ideal)
+        assert math.isclose(self.body.wellbeing_pct(), pct, abs_tol=TOL)
 
 
 def drive_machine(params: DmsParams) -> type[DriveMachine]:
