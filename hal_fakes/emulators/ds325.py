@@ -24,13 +24,10 @@ from __future__ import annotations
 
 import ctypes
 import errno
-import os
 import shutil
 import tempfile
-import weakref
 from collections import deque
 from dataclasses import dataclass, field
-from mmap import MAP_SHARED, PROT_READ, PROT_WRITE
 from mmap import mmap as memory_map
 from pathlib import Path
 from types import TracebackType
@@ -42,6 +39,7 @@ import numpy.typing as npt
 
 from hal_fakes.camera import EmptyRoom, FrameSource
 from hal_fakes.emulators import ds325_uvc as v4l2
+from hal_fakes.emulators.ds325_buffers import MappedBuffer
 from hal_fakes.emulators.ds325_sensor import (
     FlatWall,
     encode_depth,
@@ -53,41 +51,6 @@ from hal_fakes.emulators.ds325_sensor import (
 from hal_fakes.emulators.ds325_uvc import XuQuery
 from mini_hw.clock import Clock, SimulatedClock
 from mini_hw.devices.camera import CameraInfo
-
-
-class MappedBuffer:
-    """One capture buffer of the camera: pages of a memfd, into which the emulator writes frames.
-
-    The driver maps the same pages, as it maps the kernel's buffers: :meth:`DS325Emulator.mmap`
-    gives an in-process driver a mapping of its own, and the emulator's server process hands the
-    memfd to a driver in another process with ``SCM_RIGHTS``
-    (:mod:`hal_fakes.emulators.ds325_server`), so a dequeued frame moves no bytes across processes,
-    as the kernel's DMA buffers move none. The memfd is closed when the buffer is dropped (a new
-    ``REQBUFS``, ``close``); a driver's mapping stays valid after that, as after the kernel frees
-    its buffers' last reference.
-    """
-
-    def __init__(self, size: int) -> None:
-        fd = os.memfd_create("ds325-capture-buffer", os.MFD_CLOEXEC)
-        try:
-            os.ftruncate(fd, size)
-            self.memory = memory_map(fd, size)
-        except OSError:
-            os.close(fd)
-            raise
-        self.fd = fd
-        """The memfd of the pages, to map again or to pass to another process."""
-        weakref.finalize(self, os.close, fd)
-
-    def __len__(self) -> int:
-        return len(self.memory)
-
-    def __setitem__(self, key: slice, value: bytes) -> None:
-        self.memory[key] = value
-
-    def map(self) -> memory_map:
-        """A new shared mapping of the buffer's pages (what ``mmap(2)`` of the node gives)."""
-        return memory_map(self.fd, len(self.memory), MAP_SHARED, PROT_READ | PROT_WRITE)
 
 
 @dataclass
