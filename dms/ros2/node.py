@@ -25,7 +25,6 @@ and the services (``/dms/rest``, ``/dms/set_user``) are run by the main thread
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import threading
 from collections.abc import Callable
@@ -428,9 +427,8 @@ class RobotNode:
         return publisher
 
     def _drop(self, topic: str) -> None:
+        """Close a topic that is over (a face gone): its publisher leaves the ROS graph."""
         publisher = self._dynamic.pop(topic, None)
-        undeclare = getattr(publisher, "destroy", None) or getattr(publisher, "undeclare", None)
-        if undeclare is not None:
-            with contextlib.suppress(Exception):
-                undeclare()
+        if publisher is not None:
+            publisher.close()
 

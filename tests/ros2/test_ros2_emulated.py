@@ -17,8 +17,10 @@ import pytest
 from hal_fakes.emulators.robot import EmulatedRobot
 from mini_hw.cli import main
 from mini_hw.recording import read_json_topics
+from mini_hw.ros2.names import EntityKind, entity_pattern
+from mini_hw.ros2.typesupport import shipped
 from mini_hw.zenoh_session.secret import load_or_create_secret_file
-from tests.drivers.zenoh.served import free_port
+from tests.drivers.zenoh.served import eventually, free_port
 from tests.ros2.peer import Peer
 from tests.service.procs import MiniRun
 from tests.service.test_service_emulated import (  # noqa: F401 - emulated: the emulated robot (a module fixture)
@@ -42,6 +44,16 @@ def start(config: Path, tmp_path: Path, *extra: str) -> tuple[MiniRun, Peer]:
                   "--domain", str(domain), "--log-level", "debug", *extra, command="ros2")  # fmt: skip
     run.wait_for(r"ros2: domain \d+ via", timeout=90)
     return run, Peer(port, secret, domain)
+
+
+ROI = "hri_msgs/msg/NormalizedRegionOfInterest2D"
+
+
+def publishers_of(peer: Peer, topic: str, msgtype: str) -> int:
+    """How many publishers of ``topic`` the ROS graph has: their liveliness tokens (rmw_zenoh's)."""
+    message = shipped().message(msgtype)
+    pattern = entity_pattern(peer.domain, EntityKind.PUBLISHER, topic, message.dds_name, message.type_hash)
+    return sum(reply.ok is not None for reply in peer.session.liveliness.get(pattern, timeout=2.0))
 
 
 def stop_safely(run: MiniRun, robot: EmulatedRobot) -> None:
@@ -111,7 +123,12 @@ def test_with_the_dms_state_ros4hri_say_and_the_service(
         face = faces.wait(1, timeout=60, where=lambda m: bool(m.ids))[-1].ids[0]
         box = peer.subscribe(f"/humans/faces/{face}/roi", "hri_msgs/msg/NormalizedRegionOfInterest2D").wait(1)[0]
         assert 0.0 <= box.xmin < box.xmax <= 1.0 and 0.0 <= box.ymin < box.ymax <= 1.0
-        assert main(["emu", "--dir", str(robot.dir), "user", "seated"]) == 0
+        assert publishers_of(peer, f"/humans/faces/{face}/roi", ROI) == 1
+        assert main(["emu", "--dir", str(robot.dir), "user", "seated"]) == 0  # the face leaves the view
+        faces.wait(1, timeout=60, where=lambda m: face not in m.ids)
+        # A face that is gone takes its ROI topic with it: no publisher left in the ROS graph (with a
+        # new id for every face seen, the ones that stayed would pile up over hours).
+        assert eventually(lambda: publishers_of(peer, f"/humans/faces/{face}/roi", ROI) == 0, 10.0)
         tracked.wait(1, timeout=60, where=lambda m: m.ids == ["anonymous_person"])
         engagement.wait(1, timeout=60, where=lambda m: m.level in (2, 3))  # ENGAGING, then ENGAGED
         bodies.wait(1, timeout=30, where=lambda m: bool(m.ids))  # the torso in the DS325's depth
