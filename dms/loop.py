@@ -307,15 +307,16 @@ class DmsLoop:
 
     def _record(self, now: float, motivations: tuple[float, ...], dominant: str | None) -> Tick:
         behaviour = self.behaviour
+        drives = tuple(d.value for d in self.drives)
         record = Tick(
             now,
             self.phase.name,
-            tuple(d.value for d in self.drives),
+            drives,
             motivations,
             dominant,
             self.position,
             behaviour.action if behaviour is not None else None,
-            self.homeostasis.wellbeing_pct(),
+            self.homeostasis.wellbeing_pct(drives),
         )
         if self.who is not None:
             self.who.publish(now, self.user_id)

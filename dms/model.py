@@ -149,11 +149,11 @@ class Homeostasis:
 
     def wellbeing(self, values: Sequence[float]) -> float:
         """Equation (2) at ``values``, in drive points."""
-        return self.ideal - sum(values)
+        return wellbeing(values, self.ideal)
 
-    def wellbeing_pct(self) -> float:
-        """Wellbeing now, as a percentage of ``Wb_ideal``."""
-        return 100.0 * (self.ideal - sum(d.value for d in self.drives)) / self.ideal
+    def wellbeing_pct(self, values: Sequence[float]) -> float:
+        """Wellbeing at ``values``, as a percentage of ``Wb_ideal``."""
+        return wellbeing_pct(values, self.ideal)
 
 
 def motivation_intensity(drive: float, activation_level: float, stimulus: float) -> float:

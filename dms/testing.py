@@ -170,7 +170,7 @@ class DriveMachine(RuleBasedStateMachine):
         assert -TOL <= pct <= 100.0 + TOL
         assert math.isclose(pct, 100.0 * wellbeing(values, ideal) / ideal, abs_tol=TOL)
         assert self.body.wellbeing(values) == wellbeing(values, ideal)
-        assert math.isclose(self.body.wellbeing_pct(), pct, abs_tol=TOL)
+        assert math.isclose(self.body.wellbeing_pct(values), pct, abs_tol=TOL)
 
 
 def drive_machine(params: DmsParams) -> type[DriveMachine]:
