@@ -43,7 +43,7 @@ from mini_hw.robot import Robot
 from mini_hw.safe_state import make_safe
 from mini_hw.zenoh_session.endpoints import DEFAULT_ENDPOINT
 from mini_hw.zenoh_session.secret import check_secret, new_secret
-from mini_hw.zenoh_session.session import open_session, zenoh_config
+from mini_hw.zenoh_session.session import open_session, priority, zenoh_config
 
 log = logging.getLogger(__name__)
 EVENT_DEVICES = (TouchSensors, VoiceActivity, Tablet)
@@ -132,12 +132,9 @@ class RobotServer:
                 self._declared.append(s.declare_queryable(keys.call_key(r, kind, "*"), self._call_handler(kind)))
                 for topic in ("events", "state", "health", "faults", "frame"):
                     key = keys.topic_key(r, kind, topic)
-                    # Camera frames (~3 MB each) go in Zenoh's low-priority queue: when a slow
-                    # client backs the link up, only frames wait or drop, never an event behind
-                    # them (head-of-line blocking; docs/remote.md).
-                    priority = zenoh.Priority.DATA_LOW if topic == "frame" else zenoh.Priority.DATA
+                    # camera frames (~3 MB each) in the low-priority queue: never an event dropped behind them
                     self._publishers[key] = s.declare_publisher(key, express=topic in ("events", "frame"),
-                                                                priority=priority)  # fmt: skip
+                                                                priority=priority(bulk=topic == "frame"))  # fmt: skip
             self._declared.append(s.declare_queryable(keys.status_key(r), self._on_status))
             self._declared.append(s.declare_queryable(keys.clock_key(r), self._on_clock))
             # only the latest DMS state is kept, in Zenoh's ring (a flood of big puts holds one)

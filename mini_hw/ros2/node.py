@@ -63,6 +63,7 @@ from mini_hw.ros2.names import (
     topic_key,
 )
 from mini_hw.ros2.typesupport import Interfaces, MessageType, TypeSupportError, shipped
+from mini_hw.zenoh_session.session import priority
 
 log = logging.getLogger("mini.ros2")
 HEARTBEAT_S = 0.5
@@ -113,7 +114,7 @@ class Publisher(Entity):
         super().__init__(node, EntityKind.PUBLISHER, topic, msgtype.dds_name, msgtype.type_hash, qos)
         self.type = msgtype
         self.qos = qos
-        self.priority = zenoh.Priority.DATA_LOW if bulk else zenoh.Priority.DATA
+        self.priority = priority(bulk)
         """Zenoh's transmission priority of the samples (the module docstring: ``bulk``)."""
         self._sequence = 0
         self._lock = threading.Lock()

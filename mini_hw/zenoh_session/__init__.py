@@ -7,7 +7,8 @@
   password): random, or in a private secret file.
 - :mod:`mini_hw.zenoh_session.session`: ``zenoh_config(listen=..., connect=..., config_file=...,
   secret=...)`` and ``open_session(config, require_secret=...)`` (the listening side's user/password
-  dictionary), every Zenoh failure one :class:`~mini_hw.errors.DeviceInitError` line.
+  dictionary), every Zenoh failure one :class:`~mini_hw.errors.DeviceInitError` line; and
+  ``priority(bulk)``, the Zenoh priority of a publication (camera frames below everything else).
 
 It lives in the HAL, not in ``drivers/zenoh``, because the DMS side (``mini ros2``) needs the same
 session and may not import drivers; it imports only Zenoh and :mod:`mini_hw.errors`.

@@ -20,6 +20,15 @@ from mini_hw.errors import DeviceInitError
 from mini_hw.zenoh_session.secret import USER, DictionaryFile
 
 
+def priority(bulk: bool) -> zenoh.Priority:
+    """The Zenoh priority of a publication: ``DATA_LOW`` for large, high-rate payloads (camera
+    frames), ``DATA`` (Zenoh's and rmw_zenoh's default) for everything else. Each priority has its
+    own transmission queue, so when a slow subscriber backs the link up with frames, a small message
+    is not dropped behind them (head-of-line blocking; ``docs/ros2_wire.md``). ``mini serve`` and
+    ``mini ros2`` both choose by it."""
+    return zenoh.Priority.DATA_LOW if bulk else zenoh.Priority.DATA
+
+
 def zenoh_config(
     *, listen: list[str] | None = None, connect: list[str] | None = None, config_file: str | None = None,
     device: str = "zenoh", secret: str | None = None, lease_s: float | None = None,
